@@ -1,0 +1,3 @@
+from synthsurg.cli import main
+
+raise SystemExit(main())

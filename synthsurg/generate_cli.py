@@ -1,0 +1,34 @@
+"""Arguments of `python generate.py` / `python -m synthsurg generate`."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_generate_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--n", type=int, default=50, help="number of videos (default 50)")
+    p.add_argument("--out", type=Path, default=Path("synthsurg_dataset"), help="output folder")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--preset", default="default", help="scene preset name (scenes/NAME.yaml) or a YAML path")
+    p.add_argument("--frames", type=int, help="frames per video (default: the preset's)")
+    p.add_argument("--fps", type=float, help="frame rate in Hz (default: the preset's)")
+    p.add_argument("--resolution", help="WxH of one view (default: the preset's)")
+    p.add_argument("--spp", type=int, help="samples per pixel (default: the preset's)")
+    p.add_argument("--videos-per-case", type=int, default=4, help="videos grouped per case (default 4, as SurgT)")
+    p.add_argument("--keypoints", type=int, default=1, help="tracked keypoints per video (default 1)")
+    p.add_argument("--variant", default="auto", help="Mitsuba variant: auto, llvm_ad_rgb, cuda_ad_rgb, scalar_rgb")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing dataset in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from synthsurg.pipeline import generate_from_args
+
+    return generate_from_args(args)
+
+
+def add_generate_parser(sub) -> None:
+    p = sub.add_parser("generate", help="render a synthetic SurgT-format dataset")
+    add_generate_arguments(p)
+    p.set_defaults(func=cmd_generate)

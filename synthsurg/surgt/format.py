@@ -1,0 +1,422 @@
+"""SurgT dataset format: read and write info.yaml, calibration.yaml, gt_rectified_K.yaml, config.yaml.
+
+Layout of one video folder (as the SurgT benchmarking tool reads it):
+  info.yaml          video_stack (horizontal|vertical), resolution {width, height} of ONE view,
+                     name_video, name_ground_truth (list of gt file names, one per keypoint)
+  calibration.yaml   OpenCV FileStorage: M1 D1 M2 D2 R T (T in mm, left->right), each stored as
+                     a row matrix where the reference reads `.mat()[0]` (T, D1, D2)
+  gt_rectified_K.yaml  frame index -> [is_visible_in_both_stereo, is_difficult,
+                     [[u, v, w, h] left, [u, v, w, h] right] or null], rectified pixels
+  video.mp4          both views stacked in one frame
+
+We write plain YAML (yaml.safe_load reads it); we read the reference's files too, whose gt files
+are `yaml.dump`s of Python tuples (`!!python/tuple`), with a safe loader that maps tuples to lists.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from synthsurg.errors import InputError
+
+Box = tuple[float, float, float, float]  # (u, v, width, height), rectified pixels, top-left origin
+
+STACKS = ("horizontal", "vertical")
+
+
+class _TupleSafeLoader(yaml.SafeLoader):
+    """SafeLoader that also reads `!!python/tuple` (as lists): no arbitrary objects."""
+
+
+_TupleSafeLoader.add_constructor(
+    "tag:yaml.org,2002:python/tuple",
+    lambda loader, node: loader.construct_sequence(node, deep=True),
+)
+
+
+def load_yaml(path: Path) -> Any:
+    """Read a YAML file safely; a missing, empty or garbled file is an InputError naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"{path}: cannot read ({e})") from e
+    try:
+        data = yaml.load(text, Loader=_TupleSafeLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise InputError(f"{path}: garbled YAML{where}") from e
+    if data is None:
+        raise InputError(f"{path}: file is empty")
+    return data
+
+
+def dump_yaml(data: Any) -> str:
+    """Plain, deterministic YAML (keys in insertion order)."""
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=120)
+
+
+# ---------------------------------------------------------------------------------------------
+# info.yaml
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    video_stack: str
+    width_px: int  # of one view
+    height_px: int
+    name_video: str
+    name_ground_truth: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        if self.video_stack not in STACKS:
+            raise InputError(f"video_stack must be one of {STACKS}, got {self.video_stack!r}")
+
+
+def read_info(path: Path) -> VideoInfo:
+    d = load_yaml(path)
+    try:
+        res = d["resolution"]
+        gts = d["name_ground_truth"]
+        if isinstance(gts, str):
+            gts = [gts]
+        info = VideoInfo(
+            video_stack=str(d["video_stack"]),
+            width_px=int(res["width"]),
+            height_px=int(res["height"]),
+            name_video=str(d["name_video"]),
+            name_ground_truth=tuple(str(g) for g in gts),
+        )
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(f"{path}: missing or invalid field {e}") from e
+    except InputError as e:
+        raise InputError(f"{path}: {e}") from e
+    if info.width_px <= 0 or info.height_px <= 0:
+        raise InputError(f"{path}: resolution must be positive, got {info.width_px}x{info.height_px}")
+    if not info.name_ground_truth:
+        raise InputError(f"{path}: name_ground_truth is empty")
+    return info
+
+
+def info_to_yaml(info: VideoInfo) -> str:
+    return dump_yaml({
+        "video_stack": info.video_stack,
+        "resolution": {"width": info.width_px, "height": info.height_px},
+        "name_video": info.name_video,
+        "name_ground_truth": list(info.name_ground_truth),
+    })
+
+
+# ---------------------------------------------------------------------------------------------
+# calibration.yaml
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """Stereo calibration as SurgT stores it. T (mm) and R take left-camera points to the right camera."""
+
+    m1: np.ndarray  # 3x3 left intrinsics (OpenCV convention: pixel i's centre at i)
+    d1: np.ndarray  # distortion coefficients, 1-D
+    m2: np.ndarray
+    d2: np.ndarray
+    r: np.ndarray  # 3x3
+    t: np.ndarray  # 3, mm
+
+
+_CALIB_FIELDS = ("M1", "D1", "M2", "D2", "R", "T")
+
+
+def read_calibration(path: Path) -> Calibration:
+    import cv2 as cv
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: file is empty")
+    try:
+        fs = cv.FileStorage(str(path), cv.FILE_STORAGE_READ)
+    except (cv.error, SystemError) as e:  # OpenCV's parser error surfaces as either
+        raise InputError(f"{path}: garbled OpenCV FileStorage file") from e
+    try:
+        if not fs.isOpened():
+            raise InputError(f"{path}: not an OpenCV FileStorage file")
+        mats = {}
+        for name in _CALIB_FIELDS:
+            m = fs.getNode(name).mat()
+            if m is None:
+                raise InputError(f"{path}: missing matrix {name}")
+            mats[name] = np.asarray(m, dtype=np.float64)
+    finally:
+        fs.release()
+    shapes = {"M1": (3, 3), "M2": (3, 3), "R": (3, 3)}
+    for name, shape in shapes.items():
+        if mats[name].shape != shape:
+            raise InputError(f"{path}: {name} must be 3x3, got {mats[name].shape}")
+    if mats["T"].size != 3:
+        raise InputError(f"{path}: T must have 3 elements, got {mats['T'].size}")
+    for name, m in mats.items():
+        if not np.all(np.isfinite(m)):
+            raise InputError(f"{path}: {name} has non-finite values")
+    return Calibration(
+        m1=mats["M1"], d1=mats["D1"].ravel(), m2=mats["M2"], d2=mats["D2"].ravel(),
+        r=mats["R"], t=mats["T"].ravel(),
+    )
+
+
+def write_calibration(path: Path, calib: Calibration) -> None:
+    """OpenCV FileStorage YAML; T, D1, D2 as row matrices (the reference reads `.mat()[0]`)."""
+    import cv2 as cv
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.partial.yaml")  # FileStorage picks the format by suffix
+    fs = cv.FileStorage(str(tmp), cv.FILE_STORAGE_WRITE)
+    fs.write("R", np.asarray(calib.r, np.float64).reshape(3, 3))
+    fs.write("T", np.asarray(calib.t, np.float64).reshape(1, 3))
+    fs.write("M1", np.asarray(calib.m1, np.float64).reshape(3, 3))
+    fs.write("D1", np.asarray(calib.d1, np.float64).reshape(1, -1))
+    fs.write("M2", np.asarray(calib.m2, np.float64).reshape(3, 3))
+    fs.write("D2", np.asarray(calib.d2, np.float64).reshape(1, -1))
+    fs.release()
+    tmp.replace(path)
+
+
+# ---------------------------------------------------------------------------------------------
+# gt_rectified_K.yaml
+
+
+@dataclass(frozen=True)
+class GTFrame:
+    visible: bool  # is_visible_in_both_stereo
+    difficult: bool  # is_difficult
+    box_left: Box | None
+    box_right: Box | None
+
+
+def _parse_box(raw: Any, where: str) -> Box:
+    if not isinstance(raw, (list, tuple)) or len(raw) != 4:
+        raise InputError(f"{where}: a box must be [u, v, w, h], got {raw!r}")
+    try:
+        box = tuple(float(x) for x in raw)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{where}: box has a non-number: {raw!r}") from e
+    if not all(math.isfinite(x) for x in box):
+        raise InputError(f"{where}: box has NaN or infinite values: {raw!r}")
+    if box[2] <= 0 or box[3] <= 0:
+        raise InputError(f"{where}: box width and height must be positive, got {raw!r}")
+    # keep the reference's integer boxes integers (OpenCV trackers refuse float boxes)
+    if all(isinstance(x, int) and not isinstance(x, bool) for x in raw):
+        return tuple(int(x) for x in raw)  # type: ignore[return-value]
+    return box  # type: ignore[return-value]
+
+
+def parse_gt(data: Any, path: Path) -> list[GTFrame]:
+    """Validate a loaded gt file: frames 0..n-1, each [visible, difficult, boxes-or-null]."""
+    if not isinstance(data, dict) or not data:
+        raise InputError(f"{path}: expected a mapping frame -> [visible, difficult, boxes]")
+    try:
+        keys = sorted(int(k) for k in data)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{path}: frame indices must be integers") from e
+    if keys != list(range(len(keys))):
+        missing = sorted(set(range(keys[-1] + 1)) - set(keys))
+        raise InputError(f"{path}: frames must be 0..{len(keys) - 1} without gaps; missing frame {missing[:1] or keys[0]}")
+    by_index = {int(k): v for k, v in data.items()}
+    frames = []
+    for i in keys:
+        raw = by_index[i]
+        where = f"{path}: frame {i}"
+        if not isinstance(raw, (list, tuple)) or len(raw) != 3:
+            raise InputError(f"{where}: expected [visible, difficult, boxes], got {raw!r}")
+        vis, diff, boxes = raw
+        if not isinstance(vis, bool) or not isinstance(diff, bool):
+            raise InputError(f"{where}: visible and difficult must be true/false, got {vis!r}, {diff!r}")
+        if boxes is None:
+            if vis and not diff:
+                raise InputError(f"{where}: visible, not difficult, but no boxes")
+            frames.append(GTFrame(vis, diff, None, None))
+            continue
+        if not isinstance(boxes, (list, tuple)) or len(boxes) != 2:
+            raise InputError(f"{where}: expected [left box, right box], got {boxes!r}")
+        frames.append(GTFrame(vis, diff, _parse_box(boxes[0], where), _parse_box(boxes[1], where)))
+    return frames
+
+
+def read_gt(path: Path) -> list[GTFrame]:
+    return parse_gt(load_yaml(path), Path(path))
+
+
+def _box_text(box: Box) -> str:
+    return "[" + ", ".join(str(int(x)) if float(x).is_integer() else repr(float(x)) for x in box) + "]"
+
+
+def gt_to_yaml(frames: list[GTFrame]) -> str:
+    """One line per frame: `i: [true, false, [[u, v, w, h], [u, v, w, h]]]` (plain YAML)."""
+    lines = []
+    for i, f in enumerate(frames):
+        vis = "true" if f.visible else "false"
+        diff = "true" if f.difficult else "false"
+        if f.box_left is None or f.box_right is None:
+            boxes = "null"
+        else:
+            boxes = f"[{_box_text(f.box_left)}, {_box_text(f.box_right)}]"
+        lines.append(f"{i}: [{vis}, {diff}, {boxes}]")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------------------------
+# config.yaml (dataset level, laid out like the benchmarking tool's)
+
+
+@dataclass(frozen=True)
+class ResultsConfig:
+    n_misses_allowed: int = 10
+    iou_threshold: float = 0.1
+    err_3d_threshold_mm: float = 100.0
+
+
+@dataclass(frozen=True)
+class VideoEntry:
+    case: str
+    video: str
+    path: Path
+    anchors: tuple[tuple[int, ...], ...]  # one tuple of anchor frames per keypoint
+
+
+@dataclass(frozen=True)
+class Subset:
+    name: str
+    n_min: int
+    n_max: int
+    is_to_evaluate: bool
+    videos: tuple[VideoEntry, ...]
+
+    def cases(self) -> list[str]:
+        return list(dict.fromkeys(v.case for v in self.videos))
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    path: Path
+    is_to_rectify: bool
+    results: ResultsConfig
+    subsets: tuple[Subset, ...] = field(default_factory=tuple)
+
+
+SUBSETS = ("validation", "test")
+
+
+def _resolve_data_root(config_path: Path, dir_value: str, subdir: str) -> Path:
+    """`dir` as the reference resolves it (absolute, or against the CWD), else against the config's folder.
+
+    Our writer stores an absolute `dir` so the reference tool, which resolves it against its own
+    working directory, finds the data; if the dataset was moved since, the config's folder is used.
+    """
+    d = Path(dir_value)
+    candidates = [d] if d.is_absolute() else [config_path.parent / d, Path.cwd() / d]
+    candidates.append(config_path.parent)
+    for c in candidates:
+        if (c / subdir).is_dir():
+            return c
+    return candidates[0]
+
+
+def read_config(path: Path) -> DatasetConfig:
+    path = Path(path)
+    d = load_yaml(path)
+    if not isinstance(d, dict):
+        raise InputError(f"{path}: expected a mapping at the top level")
+
+    def need(mapping: Any, key: str, where: str) -> Any:
+        if not isinstance(mapping, dict) or key not in mapping:
+            raise InputError(f"{path}: missing field {where}{key}")
+        return mapping[key]
+
+    res = need(d, "results", "")
+    try:
+        results = ResultsConfig(
+            n_misses_allowed=int(need(res, "n_misses_allowed", "results.")),
+            iou_threshold=float(need(res, "iou_threshold", "results.")),
+            err_3d_threshold_mm=float(need(res, "err_3d_threshold", "results.")),
+        )
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{path}: results: {e}") from e
+    if results.n_misses_allowed < 1:
+        raise InputError(f"{path}: results.n_misses_allowed must be >= 1")
+    subsets = []
+    for name in SUBSETS:
+        if name not in d:
+            continue
+        s = d[name]
+        root = _resolve_data_root(path, str(need(s, "dir", f"{name}.")), str(need(s, "subdir", f"{name}.")))
+        base = root / str(s["subdir"])
+        anchors = need(s, "anchors", f"{name}.") or {}
+        cases = need(s, "cases", f"{name}.") or {}
+        videos = []
+        for case_id, case_videos in cases.items():
+            for video_id in (case_videos or {}):
+                try:
+                    kp_anchors = anchors[case_id][video_id]
+                    kp_anchors = tuple(tuple(int(a) for a in kp) for kp in kp_anchors)
+                except (KeyError, TypeError, ValueError) as e:
+                    raise InputError(f"{path}: {name}.anchors.{case_id}.{video_id}: missing or invalid") from e
+                videos.append(VideoEntry(str(case_id), str(video_id), base / str(case_id) / str(video_id), kp_anchors))
+        try:
+            subsets.append(Subset(
+                name=name, n_min=int(need(s, "N_min", f"{name}.")), n_max=int(need(s, "N_max", f"{name}.")),
+                is_to_evaluate=bool(need(s, "is_to_evaluate", f"{name}.")), videos=tuple(videos),
+            ))
+        except (TypeError, ValueError) as e:
+            raise InputError(f"{path}: {name}: N_min/N_max must be integers") from e
+    if not subsets:
+        raise InputError(f"{path}: no subset ({' or '.join(SUBSETS)}) found")
+    return DatasetConfig(path=path, is_to_rectify=bool(d.get("is_to_rectify", True)), results=results,
+                         subsets=tuple(subsets))
+
+
+def config_to_yaml(
+    data_dir: str,
+    subsets: dict[str, dict[str, Any]],
+    results: ResultsConfig = ResultsConfig(),
+    is_to_rectify: bool = True,
+) -> str:
+    """A dataset config the reference `main.py --config` reads unchanged (no downloads).
+
+    `subsets[name]` holds: subdir, N_min, N_max, anchors {case: {video: [[...] per keypoint]}},
+    files {case: {video: [file names]}}, is_to_evaluate. Both subsets are always written, since
+    the reference reads both; a missing one is written empty and not evaluated.
+    """
+    out: dict[str, Any] = {
+        "is_to_rectify": is_to_rectify,
+        "results": {
+            "n_misses_allowed": results.n_misses_allowed,
+            "iou_threshold": results.iou_threshold,
+            "err_3d_threshold": results.err_3d_threshold_mm,
+        },
+    }
+    for name in SUBSETS:
+        s = subsets.get(name, {})
+        files = s.get("files", {})
+        out[name] = {
+            "is_to_download": False,
+            "is_to_evaluate": bool(s.get("is_to_evaluate", bool(files))),
+            "dir": data_dir,
+            "subdir": s.get("subdir", name),
+            "N_min": int(s.get("N_min", 1)),
+            "N_max": int(s.get("N_max", 1)),
+            "anchors": s.get("anchors", {}),
+            "cases": {
+                case: {video: {fname: f"{case}/{video}/{fname}" for fname in names} for video, names in vids.items()}
+                for case, vids in files.items()
+            },
+        }
+    return dump_yaml(out)

@@ -1,0 +1,108 @@
+"""Score a dataset subset: videos -> cases -> subset, frame-weighted, plus EAO; tables and JSON."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from synthsurg.surgt import metrics as m
+from synthsurg.surgt.format import DatasetConfig, Subset
+from synthsurg.surgt.protocol import VideoResult, evaluate_video
+from synthsurg.trackers.base import TrackerFactory
+
+
+@dataclass(frozen=True)
+class Scores:
+    stats: m.Stats
+    eao: float
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    scores: Scores
+    videos: dict[str, Scores]
+
+
+@dataclass(frozen=True)
+class SubsetResult:
+    name: str
+    scores: Scores
+    cases: dict[str, CaseResult]
+    videos: tuple[VideoResult, ...]
+
+    @property
+    def tracker_errors(self) -> list[str]:
+        return [e for v in self.videos for e in v.tracker_errors]
+
+
+def _curves(videos) -> list:
+    return [k.curve for v in videos for k in v.keypoints]
+
+
+def summarise(subset: Subset, videos: list[VideoResult]) -> SubsetResult:
+    """Merge per-video results as the reference does: video -> case -> subset, EAO over all keypoints."""
+    cases = {}
+    case_stats = []
+    for case in subset.cases():
+        vids = [v for v in videos if v.case == case]
+        stats = m.merge_stats([v.stats for v in vids])
+        case_stats.append(stats)
+        cases[case] = CaseResult(
+            Scores(stats, m.eao_score(_curves(vids), subset.n_min, subset.n_max)),
+            {v.video: Scores(v.stats, m.eao_score(_curves([v]), subset.n_min, subset.n_max)) for v in vids},
+        )
+    total = Scores(m.merge_stats(case_stats), m.eao_score(_curves(videos), subset.n_min, subset.n_max))
+    return SubsetResult(subset.name, total, cases, tuple(videos))
+
+
+def evaluate_subset(config: DatasetConfig, subset: Subset, factory: TrackerFactory,
+                    on_frame: Callable[[], None] | None = None) -> SubsetResult:
+    videos = [evaluate_video(v, factory, config.results, config.is_to_rectify, on_frame=on_frame)
+              for v in subset.videos]
+    return summarise(subset, videos)
+
+
+def _fmt(x: float, spec: str) -> str:
+    return "-" if x is None or not math.isfinite(x) or x >= 1e18 else format(x, spec)
+
+
+def table(result: SubsetResult) -> str:
+    """The paper's table: one row per case and the subset's overall row."""
+    head = f"{'':<14}{'Rob 2D':>8}{'Acc 2D':>8}{'Err 2D [px]':>16}{'Rob 3D':>8}{'Err 3D [mm]':>16}{'EAO':>8}"
+    rows = [f"{result.name.upper()}", head]
+
+    def row(name: str, s: Scores) -> str:
+        st = s.stats
+        e2 = f"{_fmt(st.err_2d, '.1f')} +/- {_fmt(st.err_2d_std, '.1f')}" if st.n_f_2d else "-"
+        e3 = f"{_fmt(st.err_3d, '.2f')} +/- {_fmt(st.err_3d_std, '.1f')}" if st.n_f_3d else "-"
+        acc = _fmt(st.acc, ".3f") if st.n_f_2d else "-"
+        return (f"{name:<14}{_fmt(st.rob_2d, '.3f'):>8}{acc:>8}{e2:>16}{_fmt(st.rob_3d, '.3f'):>8}{e3:>16}"
+                f"{_fmt(s.eao, '.3f'):>8}")
+
+    for case, c in result.cases.items():
+        rows.append(row(case, c.scores))
+    rows.append(row("overall", result.scores))
+    return "\n".join(rows)
+
+
+def _scores_json(s: Scores) -> dict:
+    def num(x):
+        return None if x is None or not math.isfinite(x) or x >= 1e18 else x
+    st = s.stats
+    return {"rob_2d": num(st.rob_2d), "acc_2d": num(st.acc), "err_2d": num(st.err_2d),
+            "err_2d_std": num(st.err_2d_std), "rob_3d": num(st.rob_3d), "err_3d": num(st.err_3d),
+            "err_3d_std": num(st.err_3d_std), "eao": num(s.eao),
+            "n_frames_2d": st.n_f_2d, "n_frames_rob": st.n_f_rob, "n_frames_3d": st.n_f_3d}
+
+
+def to_json(results: list[SubsetResult]) -> dict:
+    """{subset: {rob_2d, acc_2d, ..., eao, cases: {case: {..., videos: {video: {...}}}}}}; NaN -> null."""
+    out = {}
+    for r in results:
+        d = _scores_json(r.scores)
+        d["cases"] = {case: {**_scores_json(c.scores), "videos": {v: _scores_json(s) for v, s in c.videos.items()}}
+                      for case, c in r.cases.items()}
+        d["tracker_errors"] = r.tracker_errors
+        out[r.name] = d
+    return out

@@ -1,0 +1,56 @@
+"""Tracker registry: built-ins by name, any other SurgT tracker by `module:Class`."""
+
+from __future__ import annotations
+
+import importlib
+
+from synthsurg.errors import InputError
+from synthsurg.trackers.base import AnchorContext, Tracker, TrackerFactory
+
+BUILTIN = ("csrt", "kcf", "mil", "csrt-stereo", "oracle", "oracle-shift=PX", "oracle-scale=K", "oracle-dropout=P")
+
+
+def _opencv(kind: str) -> TrackerFactory:
+    from synthsurg.trackers.opencv import OpenCVStereoTracker
+
+    return TrackerFactory(kind, lambda l, r, bl, br, ctx: OpenCVStereoTracker(kind, l, r, bl, br))
+
+
+def get_tracker(name: str) -> TrackerFactory:
+    """`csrt`, `kcf`, `mil`, `csrt-stereo`, `oracle`, `oracle-shift=3`, `oracle-scale=1.2`,
+    `oracle-dropout=0.1`, or `package.module:Class` (a class with the SurgT tracker interface)."""
+    from synthsurg.trackers import oracle as o
+
+    if name in ("csrt", "kcf", "mil"):
+        return _opencv(name)
+    if name == "csrt-stereo":
+        from synthsurg.trackers.opencv import CSRTStereoTracker
+
+        return TrackerFactory.from_class(name, CSRTStereoTracker)
+    if name == "oracle":
+        return TrackerFactory(name, lambda l, r, bl, br, ctx: o.OracleTracker(ctx))
+    perturbed = {"oracle-shift": o.ShiftedOracle, "oracle-scale": o.ScaledOracle, "oracle-dropout": o.DropoutOracle}
+    base, _, arg = name.partition("=")
+    if base in perturbed:
+        try:
+            value = float(arg)
+        except ValueError:
+            raise InputError(f"tracker {name!r}: expected {base}=NUMBER") from None
+        if base == "oracle-scale" and value <= 0 or base == "oracle-dropout" and not 0 <= value <= 1:
+            raise InputError(f"tracker {name!r}: value out of range")
+        cls = perturbed[base]
+        return TrackerFactory(name, lambda l, r, bl, br, ctx: cls(ctx, value))
+    if ":" in name:
+        module_name, _, class_name = name.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+        except Exception as e:
+            raise InputError(f"tracker {name!r}: cannot import module {module_name!r} ({type(e).__name__}: {e})") from e
+        cls = getattr(module, class_name, None)
+        if cls is None:
+            raise InputError(f"tracker {name!r}: module {module_name!r} has no {class_name!r}")
+        return TrackerFactory.from_class(name, cls)
+    raise InputError(f"unknown tracker {name!r}; built in: {', '.join(BUILTIN)}, or module:Class")
+
+
+__all__ = ["AnchorContext", "Tracker", "TrackerFactory", "get_tracker", "BUILTIN"]

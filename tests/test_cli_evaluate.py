@@ -1,0 +1,73 @@
+"""`python -m synthsurg evaluate` end to end on a tiny hand-made dataset written by the format code."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from synthsurg.cli import main
+from synthsurg.surgt.toy import moving_gt, write_dataset
+
+
+def test_oracle_scores_perfectly(tiny_dataset, tmp_path, capsys):
+    out = tmp_path / "scores.json"
+    assert main(["evaluate", str(tiny_dataset), "--tracker", "oracle", "--json", str(out), "--quiet"]) == 0
+    d = json.loads(out.read_text())["test"]
+    assert (d["rob_2d"], d["acc_2d"], d["rob_3d"], d["eao"], d["err_2d"], d["err_3d"]) == (1, 1, 1, 1, 0, 0)
+    assert set(d["cases"]) == {"case_1", "case_2"} and set(d["cases"]["case_1"]["videos"]) == {"1", "2"}
+    # frames weighting, by hand: case_1/1 anchors 0 and 10 score 29 + 19 frames; case_1/2 keypoint 0 (3
+    # invisible) 29 - 3, keypoint 1 (3 difficult) anchors 0 and 20: (29 - 3) + 9; case_2/1 anchor 5: 24
+    assert d["cases"]["case_1"]["n_frames_rob"] == 29 + 19 + 26 + 26 + 9
+    assert d["n_frames_rob"] == 29 + 19 + 26 + 26 + 9 + 24
+    assert "overall" in capsys.readouterr().out
+
+
+def test_shifted_oracle_iou_is_w_minus_s_over_w_plus_s(tiny_dataset, tmp_path):
+    out = tmp_path / "scores.json"
+    assert main(["evaluate", str(tiny_dataset / "config.yaml"), "--tracker", "oracle-shift=3", "--json", str(out),
+                 "--quiet"]) == 0
+    d = json.loads(out.read_text())["test"]
+    assert d["acc_2d"] == pytest.approx((12 - 3) / (12 + 3))  # 12 px boxes shifted 3 px
+    assert d["err_2d"] == pytest.approx(3.0) and d["rob_2d"] == 1.0
+
+
+def test_csrt_tracks_a_translating_texture(tiny_dataset, tmp_path):
+    out = tmp_path / "scores.json"
+    assert main(["evaluate", str(tiny_dataset), "--tracker", "csrt", "--json", str(out), "--quiet"]) == 0
+    d = json.loads(out.read_text())["test"]
+    assert d["rob_2d"] > 0.8 and d["acc_2d"] > 0.5  # 1 px/frame on strong texture is easy
+
+
+def test_module_class_tracker_and_crash_report(tiny_dataset, tmp_path, capsys):
+    mod = tmp_path / "my_trackers.py"
+    mod.write_text("class Boom:\n    def __init__(self, a, b, c, d):\n        pass\n"
+                   "    def tracker_update(self, a, b):\n        raise ValueError('kaput')\n")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        out = tmp_path / "s.json"
+        code = main(["evaluate", str(tiny_dataset), "--tracker", "my_trackers:Boom", "--json", str(out), "--quiet"])
+    finally:
+        sys.path.remove(str(tmp_path))
+    err = capsys.readouterr().err
+    assert code == 3 and "kaput" in err and "scored as failed" in err and "case_1/1" in err
+    assert json.loads(out.read_text())["test"]["rob_2d"] == 0.0
+
+
+def test_unknown_tracker_one_line_exit_2(tiny_dataset):
+    r = subprocess.run([sys.executable, "-m", "synthsurg", "evaluate", str(tiny_dataset), "--tracker", "nope"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "unknown tracker 'nope'" in r.stderr
+
+
+def test_gt_shorter_than_video_is_named(tmp_path, capsys):
+    root = write_dataset(tmp_path / "ds", {("case_1", "1"): ([moving_gt(20)], [[0]])}, n_frames=25)
+    assert main(["evaluate", str(root), "--tracker", "oracle", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "gt_rectified_0.yaml: ground truth has 20 frames, the video has more (frame 20)" in err
+
+
+def test_missing_dataset(tmp_path, capsys):
+    assert main(["evaluate", str(tmp_path / "nowhere")]) == 2
+    assert "file not found" in capsys.readouterr().err
