@@ -1,0 +1,223 @@
+"""Wires the stages for one dataset: spec -> world -> renderer -> truth -> writers. No maths here.
+
+Output layout (SurgT, as the benchmarking tool reads it):
+  OUT/config.yaml  OUT/spec.yaml (the spec used)  OUT/manifest.json (arguments, versions, sha256)
+  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv}
+A video is rendered into OUT/test/case_C/.V.partial/ and renamed when complete, so a rerun skips
+finished videos and redoes unfinished ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shutil
+import sys
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from synthsurg import __version__
+from synthsurg.errors import InputError
+from synthsurg.files import atomic_write_text, sha256_of
+from synthsurg.rng import child_rng
+from synthsurg.spec import SceneSpec, load_preset, spec_to_dict
+from synthsurg.surgt import metrics
+from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_yaml, info_to_yaml, read_gt, \
+    read_info, write_calibration
+from synthsurg.surgt.rectify import stereo_rectify
+from synthsurg.truth.anchors import anchors, subsequence_lengths
+from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
+from synthsurg.video import StereoVideoWriter, stack_stereo
+from synthsurg.world.rig import ideal_view
+from synthsurg.world.timeline import build_world
+
+SUBSET = "test"
+EXACT_HEADER = ("frame,visible,difficult,reasons,u_left_px,v_left_px,u_right_px,v_right_px,"
+                "x_rect_mm,y_rect_mm,z_rect_mm")
+
+
+@dataclass(frozen=True)
+class Job:
+    index: int
+    case: str
+    video: str
+
+    def folder(self, out: Path) -> Path:
+        return out / SUBSET / self.case / self.video
+
+
+def jobs(n: int, per_case: int) -> list[Job]:
+    return [Job(i, f"case_{i // per_case + 1}", str(i % per_case + 1)) for i in range(n)]
+
+
+def exact_csv(frames: list[KeypointFrame], k: int, point) -> str:
+    """Exact truth of keypoint k: rectified pixels (OpenCV: pixel i's centre at i), mm in the
+    rectified left camera frame (the frame Q reconstructs), reasons for not-visible/difficult."""
+    lines = [f"# synthsurg exact ground truth, keypoint {k}: tissue face {point.face}, barycentric "
+             f"{' '.join(repr(b) for b in point.bary)}", EXACT_HEADER]
+    for i, f in enumerate(frames):
+        lines.append(",".join([str(i), str(int(f.visible)), str(int(f.difficult)), f.reasons,
+                               *(repr(x) for x in (*f.uv_left, *f.uv_right, *f.point_rect_mm))]))
+    return "\n".join(lines) + "\n"
+
+
+def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
+                 on_frame: Callable[[], None] = lambda: None) -> None:
+    """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
+    from synthsurg.render.optics import distort, to_srgb8
+    from synthsurg.render.renderer import MitsubaRenderer
+
+    world = build_world(spec, seed, job.index)
+    rig, v = world.rig, spec.video
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    views = (ideal_view(rig.k_left, rig.d_left, rig.width_px, rig.height_px),
+             ideal_view(rig.k_right, rig.d_right, rig.width_px, rig.height_px))
+    renderer = MitsubaRenderer(world, views, v.spp, variant)
+    final = job.folder(out)
+    tmp = final.with_name(f".{final.name}.partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    faces = world.tissue.faces
+    state = world.state(0)
+    renderer.update(state)
+    points = choose_keypoints(state, faces, world.tissue.uv, world.texture, rect, rig.width_px, rig.height_px,
+                              spec.truth, renderer.first_hits, n_keypoints, child_rng(seed, "video", job.index, "keypoints"))
+    if len(points) < n_keypoints:
+        raise InputError(f"video {job.case}/{job.video}: found {len(points)} of {n_keypoints} keypoints on visible "
+                         f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
+    truth: list[list[KeypointFrame]] = [[] for _ in points]
+    previous = None
+    with StereoVideoWriter(tmp / "video.mp4", (1 if v.stack == "vertical" else 2) * rig.width_px,
+                           (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf) as writer:
+        for f in range(v.n_frames):
+            if f:
+                state = world.state(f)
+                renderer.update(state)
+            left, right = renderer.render(f)
+            previous = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
+                                   renderer.first_hits, previous)
+            for k, kf in enumerate(previous):
+                truth[k].append(kf)
+            views_8 = [to_srgb8(distort(img, view), spec.light.exposure)[..., ::-1] for img, view in
+                       zip((left, right), views)]
+            writer.write(stack_stereo(*views_8, v.stack))
+            on_frame()
+    names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
+    for k, (name, frames) in enumerate(zip(names, truth)):
+        atomic_write_text(tmp / name, gt_to_yaml([kf.gt() for kf in frames]))
+        atomic_write_text(tmp / f"gt_exact_{k}.csv", exact_csv(frames, k, points[k]))
+    write_calibration(tmp / "calibration.yaml", rig.calibration())
+    atomic_write_text(tmp / "info.yaml", info_to_yaml(VideoInfo(v.stack, rig.width_px, rig.height_px, "video.mp4", names)))
+    if final.exists():
+        shutil.rmtree(final)
+    tmp.rename(final)
+
+
+def write_dataset_files(out: Path, spec: SceneSpec, all_jobs: list[Job], run: dict) -> None:
+    """config.yaml (anchors and the EAO window from the GT files) and manifest.json, written last."""
+    anchor_map: dict = {}
+    files: dict = {}
+    lengths: list[int] = []
+    for job in all_jobs:
+        folder = job.folder(out)
+        info = read_info(folder / "info.yaml")
+        kp_anchors = []
+        for name in info.name_ground_truth:
+            gt = read_gt(folder / name)
+            a = anchors(gt, info.width_px, info.height_px, spec.truth.anchor_spacing_frames)
+            lengths += subsequence_lengths(gt, a)
+            kp_anchors.append(a)
+        anchor_map.setdefault(job.case, {})[job.video] = kp_anchors
+        files.setdefault(job.case, {})[job.video] = ["info.yaml", "calibration.yaml", "video.mp4",
+                                                     *info.name_ground_truth]
+    n_min, n_max = metrics.eao_window(lengths) if lengths else (1, 1)
+    if n_max <= n_min:  # one length (or none): mean +/- std is an empty window; use the whole curve instead
+        n_min, n_max = 1, max(lengths, default=1)
+    atomic_write_text(out / "config.yaml", config_to_yaml(
+        str(out.resolve()), {SUBSET: {"N_min": n_min, "N_max": n_max, "anchors": anchor_map, "files": files}}))
+    hashes = {str(p.relative_to(out)): sha256_of(p) for p in sorted(out.rglob("*"))
+              if p.is_file() and p.name != "manifest.json" and not any(part.endswith(".partial") for part in p.parts)}
+    packages = {}
+    for name in ("numpy", "mitsuba", "drjit", "opencv-contrib-python-headless", "av", "trimesh", "PyYAML"):
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            packages[name] = None
+    manifest = {"synthsurg": __version__, "python": platform.python_version(), "packages": packages,
+                "run": run, "eao_window": [n_min, n_max],
+                "videos": [{"index": j.index, "case": j.case, "video": j.video,
+                            "seed": f"SeedSequence([{run['seed']}, crc32('video'), {j.index}, crc32(part)])"}
+                           for j in all_jobs],
+                "files": hashes}
+    atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
+
+
+def prepare_output(out: Path, run: dict, overwrite: bool) -> None:
+    """Never overwrite a dataset without --overwrite; resume one made with the same arguments."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    run_file = out / "run.json"
+    if out.is_dir() and any(out.iterdir()):
+        same = run_file.is_file() and json.loads(run_file.read_text()) == run
+        if overwrite:
+            shutil.rmtree(out)
+        elif not same:
+            raise InputError(f"{out}: already holds a dataset made with other arguments (or other files); "
+                             "pass --overwrite to replace it, or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_file, json.dumps(run, indent=1, sort_keys=True) + "\n")
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--resolution must be WxH (e.g. 480x270), got {text!r}") from None
+    return w, h
+
+
+def spec_from_args(args: argparse.Namespace) -> SceneSpec:
+    overrides = {}
+    if args.frames is not None:
+        overrides["video.n_frames"] = args.frames
+    if args.fps is not None:
+        overrides["video.fps_hz"] = args.fps
+    if args.spp is not None:
+        overrides["video.spp"] = args.spp
+    if args.resolution is not None:
+        overrides["video.width_px"], overrides["video.height_px"] = parse_resolution(args.resolution)
+    return load_preset(args.preset, overrides)
+
+
+def generate(spec: SceneSpec, out: Path, n: int, seed: int, n_keypoints: int = 1, per_case: int = 4,
+             variant: str = "auto", overwrite: bool = False, progress: bool = True) -> list[Job]:
+    from tqdm import tqdm
+
+    for name, value in (("--n", n), ("--keypoints", n_keypoints), ("--videos-per-case", per_case)):
+        if value < 1:
+            raise InputError(f"{name} must be at least 1, got {value}")
+    run = {"seed": seed, "n": n, "keypoints": n_keypoints, "videos_per_case": per_case, "spec": spec_to_dict(spec)}
+    prepare_output(out, run, overwrite)
+    atomic_write_text(out / "spec.yaml", dump_yaml(spec_to_dict(spec)))
+    all_jobs = jobs(n, per_case)
+    todo = [j for j in all_jobs if not j.folder(out).is_dir()]
+    with tqdm(total=len(todo) * spec.video.n_frames, unit="frame", disable=not progress, file=sys.stderr,
+              desc=f"{len(todo)} of {n} videos") as bar:
+        for job in todo:
+            bar.set_postfix_str(f"{job.case}/{job.video}")
+            render_video(spec, seed, job, out, n_keypoints, variant, on_frame=bar.update)
+    write_dataset_files(out, spec, all_jobs, run)
+    return all_jobs
+
+
+def generate_from_args(args: argparse.Namespace) -> int:
+    spec = spec_from_args(args)
+    generate(spec, args.out, args.n, args.seed, args.keypoints, args.videos_per_case, args.variant, args.overwrite,
+             progress=not args.quiet)
+    print(f"wrote {args.n} videos to {args.out} (evaluate: python -m synthsurg evaluate {args.out})")
+    return 0

@@ -1,0 +1,139 @@
+"""Mitsuba 3 stereo renderer: the scene is built once per video and updated per frame.
+
+Only this module (with mitsuba_env) touches Mitsuba. Per frame it writes vertex buffers and the
+camera/light transforms through mi.traverse() + params.update(); it never reloads the scene
+(load_dict per frame leaks, mitsuba3 #1890). Parameter keys of the pinned version live here.
+
+Camera model: a Mitsuba perspective sensor per view, set up as the ideal pinhole K_render of
+world.rig / rig.ideal_view. Mitsuba puts pixel i's centre at i + 0.5, OpenCV at i, so the
+principal point offset is ((W/2 - 0.5) - cx) / W (and likewise for y).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synthsurg.render.mitsuba_env import import_mitsuba
+from synthsurg.world.rig import IdealView
+from synthsurg.world.timeline import FrameState, World
+
+# parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
+TISSUE = "tissue"
+VERTICES = "{shape}.vertex_positions"
+SENSOR_TO_WORLD = "{sensor}.to_world"
+LIGHT_TO_WORLD = "light.to_world"
+SENSORS = ("left", "right")
+CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
+
+
+def tool_key(i: int) -> str:
+    return f"tool_{i}"
+
+
+def principal_point_offset(k: np.ndarray, width_px: int, height_px: int) -> tuple[float, float]:
+    return ((width_px / 2 - 0.5) - k[0, 2]) / width_px, ((height_px / 2 - 0.5) - k[1, 2]) / height_px
+
+
+class MitsubaRenderer:
+    """Renders a World's frames; also casts rays against the very geometry it renders."""
+
+    def __init__(self, world: World, views: tuple[IdealView, IdealView], spp: int, variant: str = "auto"):
+        mi = import_mitsuba(variant)
+        self.mi = mi
+        self.world = world
+        self.spp = spp
+        self.width_px, self.height_px = world.rig.width_px, world.rig.height_px
+        self._meshes = {TISSUE: self._mesh(TISSUE, world.tissue.vertices_mm, world.tissue.faces, world.tissue.uv)}
+        for i, tm in enumerate(world.tool_meshes):
+            self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, None)
+        light = world.spec.light
+        scene = {"type": "scene", "integrator": {"type": "direct"},
+                 "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
+                           "cutoff_angle": light.cutoff_deg, "beam_width": 0.6 * light.cutoff_deg}}
+        for name, view in zip(SENSORS, views):
+            scene[name] = self._sensor(view.k_render)
+        tex = mi.Bitmap(world.texture)
+        scene[TISSUE] = self._meshes[TISSUE]
+        scene[TISSUE].set_bsdf(mi.load_dict({
+            "type": "roughplastic", "distribution": "ggx", "alpha": world.roughness, "int_ior": 1.38,
+            "nonlinear": True,
+            "diffuse_reflectance": {"type": "bitmap", "bitmap": tex, "filter_type": "bilinear", "raw": False},
+        }))
+        for i in range(len(world.tool_meshes)):
+            m = self._meshes[tool_key(i)]
+            m.set_bsdf(mi.load_dict({"type": "roughconductor", "material": "Cr", "alpha": 0.18}))
+            scene[tool_key(i)] = m
+        self.scene = mi.load_dict(scene)
+        self.params = mi.traverse(self.scene)
+        self._tissue_ptr = mi.ShapePtr(self._meshes[TISSUE])
+        self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
+        self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
+
+    def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
+        mi = self.mi
+        mesh = mi.Mesh(name, vertex_count=len(vertices), face_count=len(faces), has_vertex_normals=True,
+                       has_vertex_texcoords=uv is not None)
+        p = mi.traverse(mesh)
+        p["vertex_positions"] = mi.Float(np.asarray(vertices, np.float32).ravel())
+        p["faces"] = mi.UInt32(np.asarray(faces, np.uint32).ravel())
+        if uv is not None:
+            p["vertex_texcoords"] = mi.Float(np.asarray(uv, np.float32).ravel())
+        p.update()
+        mesh.recompute_vertex_normals()
+        return mesh
+
+    def _sensor(self, k: np.ndarray) -> dict:
+        w, h = self.width_px, self.height_px
+        ox, oy = principal_point_offset(k, w, h)
+        return {"type": "perspective", "fov_axis": "x", "fov": float(np.degrees(2 * np.arctan(w / (2 * k[0, 0])))),
+                "principal_point_offset_x": float(ox), "principal_point_offset_y": float(oy),
+                "near_clip": 0.5, "far_clip": 1.0e5,
+                "film": {"type": "hdrfilm", "width": w, "height": h, "rfilter": {"type": "box"},
+                         "pixel_format": "rgb"},
+                "sampler": {"type": "independent", "sample_count": self.spp}}
+
+    def update(self, state: FrameState) -> None:
+        mi, p = self.mi, self.params
+        p[VERTICES.format(shape=TISSUE)] = mi.Float(state.tissue_mm.astype(np.float32).ravel())
+        for i, v in enumerate(state.tools_mm):
+            p[VERTICES.format(shape=tool_key(i))] = mi.Float(v.astype(np.float32).ravel())
+        for name, pose in zip(SENSORS, (state.world_from_left, state.world_from_right)):
+            p[SENSOR_TO_WORLD.format(sensor=name)] = mi.Transform4f(pose @ CV_TO_MITSUBA_CAMERA)
+        p[LIGHT_TO_WORLD] = mi.Transform4f(state.world_from_light)
+        p.update()
+
+    def render(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """Linear RGB float32 (H, W, 3) for the left and right ideal views."""
+        mi = self.mi
+        return tuple(np.array(mi.render(self.scene, sensor=i, spp=self.spp, seed=2 * seed + i))
+                     for i in range(2))  # type: ignore[return-value]
+
+    def render_aov(self, view: int, spp: int = 4, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Per-pixel mean world position (H, W, 3) and shape index (H, W) of the ideal view."""
+        img = np.array(self.mi.render(self.scene, sensor=view, integrator=self.aov, spp=spp, seed=seed))
+        return img[..., 0:3], img[..., 3]
+
+    def camera_rays(self, view: int, pixels_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rays of the rendered sensor through ideal-view pixel positions given in OpenCV convention."""
+        mi = self.mi
+        sensor = self.scene.sensors()[view]
+        px = np.asarray(pixels_cv, np.float64)
+        sample = mi.Point2f((px[:, 0] + 0.5) / self.width_px, (px[:, 1] + 0.5) / self.height_px)
+        rays, _ = sensor.sample_ray(0.0, 0.5, sample, mi.Point2f(0.5, 0.5))
+        return np.array(rays.o).T.reshape(-1, 3), np.array(rays.d).T.reshape(-1, 3)
+
+    def first_hits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance to the first surface along each ray (inf: none) and what it hit (0 tissue, i + 1 tool i, -1)."""
+        mi = self.mi
+        o = np.asarray(origins, np.float64)
+        d = np.asarray(directions, np.float64)
+        d = d / np.linalg.norm(d, axis=1, keepdims=True)
+        ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
+        si = self.scene.ray_intersect(ray)
+        t = np.array(si.t, np.float64)
+        what = np.full(len(t), -1, np.int64)
+        what[np.array(si.shape == self._tissue_ptr, bool)] = 0
+        for i, ptr in enumerate(self._tool_ptrs):
+            what[np.array(si.shape == ptr, bool)] = i + 1
+        t[what < 0] = np.inf
+        return t, what

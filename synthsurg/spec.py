@@ -1,0 +1,240 @@
+"""Scene specification: frozen dataclasses, loaded from YAML presets and validated once, here.
+
+Every field has a default; a preset states only what differs. Ranges are [low, high] pairs that
+are sampled per video. Units are in the names (_mm, _px, _hz, _s, _deg).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from synthsurg.errors import InputError
+
+Range = tuple[float, float]
+
+SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
+
+
+def _f(default, lo=None, hi=None, doc=""):
+    return field(default=default, metadata={"lo": lo, "hi": hi, "doc": doc})
+
+
+@dataclass(frozen=True)
+class VideoSpec:
+    width_px: int = _f(480, 32, 4096, "one view")
+    height_px: int = _f(270, 32, 4096, "one view")
+    fps_hz: float = _f(25.0, 1, 240)
+    n_frames: int = _f(200, 2, 100000)
+    spp: int = _f(2, 1, 4096, "samples per pixel")
+    stack: str = _f("horizontal", doc="horizontal | vertical")
+    crf: int = _f(18, 0, 51, "x264 constant rate factor")
+
+
+@dataclass(frozen=True)
+class RigSpec:
+    hfov_deg: Range = _f((65.0, 75.0), 20, 120, "horizontal field of view of one view")
+    baseline_mm: Range = _f((4.0, 6.0), 0.5, 50)
+    rotation_deg: float = _f(0.5, 0, 5, "max rotation between the views, per axis")
+    principal_jitter_px: float = _f(4.0, 0, 100)
+    k1: Range = _f((-0.12, -0.04), -1, 1, "radial distortion")
+    k2: Range = _f((0.0, 0.02), -1, 1)
+    rectified: bool = _f(False, doc="exactly rectified rig: same intrinsics, no rotation, no distortion")
+
+
+@dataclass(frozen=True)
+class TissueSpec:
+    size_mm: float = _f(140.0, 10, 1000)
+    grid: int = _f(160, 8, 1024, "vertices per side")
+    dome_mm: Range = _f((4.0, 12.0), 0, 100, "organ-like curvature over the patch")
+    bumps: int = _f(7, 0, 100)
+    bump_height_mm: Range = _f((-6.0, 8.0), -50, 50)
+    bump_radius_mm: Range = _f((6.0, 20.0), 0.5, 200)
+    folds: int = _f(1, 0, 10, "sets of parallel folds")
+    fold_amp_mm: Range = _f((0.3, 1.2), 0, 20)
+    fold_period_mm: Range = _f((10.0, 25.0), 1, 200)
+    texture_px: int = _f(1024, 32, 8192, "texture size; it covers the whole patch once")
+    roughness: Range = _f((0.12, 0.22), 0.01, 1, "specular roughness (alpha): low = wet, sharp highlights")
+    vessels: int = _f(14, 0, 200)
+
+
+@dataclass(frozen=True)
+class MotionSpec:
+    rigid: bool = _f(False, doc="no deformation at all (cadaver)")
+    breathing_hz: Range = _f((0.2, 0.3), 0, 5)
+    breathing_mm: Range = _f((1.5, 4.0), 0, 50)
+    heartbeat_hz: Range = _f((1.0, 1.5), 0, 5)
+    heartbeat_mm: Range = _f((0.0, 0.8), 0, 20)
+    push_mm: Range = _f((1.0, 3.0), 0, 20, "dent where a tool tip touches")
+    push_radius_mm: float = _f(7.0, 0.5, 100)
+
+
+@dataclass(frozen=True)
+class ToolsSpec:
+    count: int = _f(1, 0, 4, "instrument passes per video")
+    kind: str = _f("grasper", doc="grasper | probe | mixed")
+    shaft_radius_mm: float = _f(2.5, 0.5, 10)
+    pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
+    height_mm: Range = _f((3.0, 12.0), 0, 100, "tip height over the target while passing")
+    touch_fraction: float = _f(0.5, 0, 1, "share of passes that touch and push the tissue")
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    path: str = _f("robotic", doc="static | robotic | handheld")
+    distance_mm: Range = _f((50.0, 75.0), 5, 1000)
+    tilt_deg: Range = _f((0.0, 25.0), 0, 80)
+    move_s: Range = _f((1.5, 3.0), 0.1, 1000, "robotic: duration of one move")
+    hold_s: Range = _f((0.5, 2.0), 0, 1000, "robotic: hold between moves")
+    move_mm: Range = _f((5.0, 15.0), 0, 200, "robotic: target shift per move")
+    zoom_mm: Range = _f((-15.0, 15.0), -200, 200, "robotic: distance change per move")
+    tremor_hz: Range = _f((8.0, 12.0), 0, 60)
+    tremor_deg: float = _f(0.12, 0, 10)
+    drift_mm: float = _f(3.0, 0, 100, "handheld: slow drift amplitude")
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    intensity: float = _f(1.2e4, 0, 1e9, "spot light at the scope tip, radiant intensity")
+    cutoff_deg: float = _f(55.0, 1, 89)
+    exposure: float = _f(1.0, 0.01, 100)
+
+
+@dataclass(frozen=True)
+class TruthSpec:
+    sphere_radius_mm: float = _f(2.5, 0.1, 50, "SurgT's labelling sphere")
+    anchor_spacing_frames: int = _f(50, 1, 100000)
+    occlusion_tolerance_mm: float = _f(0.05, 0, 10, "a hit this much before the point does not occlude it")
+    difficult_motion_px: float = _f(12.0, 0, 1e6, "image motion per frame (rectified left) above which a human can't label")
+    difficult_hidden_fraction: float = _f(0.5, 0, 1, "share of the sphere's surface patch hidden by tools")
+    difficult_highlight_deg: float = _f(2.0, 0, 90, "normal within this angle of the mirror direction to the scope: saturated highlight")
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    name: str = "default"
+    video: VideoSpec = field(default_factory=VideoSpec)
+    rig: RigSpec = field(default_factory=RigSpec)
+    tissue: TissueSpec = field(default_factory=TissueSpec)
+    motion: MotionSpec = field(default_factory=MotionSpec)
+    tools: ToolsSpec = field(default_factory=ToolsSpec)
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    light: LightSpec = field(default_factory=LightSpec)
+    truth: TruthSpec = field(default_factory=TruthSpec)
+
+
+_CHOICES = {("video", "stack"): ("horizontal", "vertical"), ("tools", "kind"): ("grasper", "probe", "mixed"),
+            ("camera", "path"): ("static", "robotic", "handheld")}
+
+
+def _build(cls, raw: Any, where: str, source: str):
+    if not isinstance(raw, dict):
+        raise InputError(f"{source}: {where or 'top level'} must be a mapping")
+    hints = typing.get_type_hints(cls)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(names))
+    if unknown:
+        raise InputError(f"{source}: unknown key {where}{unknown[0]} (known: {', '.join(names)})")
+    kw = {}
+    for name, value in raw.items():
+        key = f"{where}{name}"
+        f, hint = names[name], hints[name]
+        if dataclasses.is_dataclass(hint):
+            kw[name] = _build(hint, value, f"{key}.", source)
+            continue
+        kw[name] = _convert(hint, value, key, source)
+        lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
+        for v in (kw[name] if isinstance(kw[name], tuple) else (kw[name],)):
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and (
+                    (lo is not None and v < lo) or (hi is not None and v > hi)):
+                raise InputError(f"{source}: {key} = {value!r} is out of range [{lo}, {hi}]")
+        choice = _CHOICES.get(tuple(key.split(".")))
+        if choice and kw[name] not in choice:
+            raise InputError(f"{source}: {key} must be one of {', '.join(choice)}, got {value!r}")
+    return cls(**kw)
+
+
+def _convert(hint, value, key: str, source: str):
+    try:
+        if hint is bool:
+            if not isinstance(value, bool):
+                raise TypeError
+            return value
+        if hint is int:
+            if isinstance(value, bool) or float(value) != int(value):
+                raise TypeError
+            return int(value)
+        if hint is float:
+            if isinstance(value, bool):
+                raise TypeError
+            return float(value)
+        if hint is str:
+            if not isinstance(value, str):
+                raise TypeError
+            return value
+        if typing.get_origin(hint) is tuple:  # a [low, high] range; a single number means a fixed value
+            vals = [value, value] if isinstance(value, (int, float)) and not isinstance(value, bool) else list(value)
+            if len(vals) != 2 or any(isinstance(v, bool) for v in vals):
+                raise TypeError
+            lo, hi = float(vals[0]), float(vals[1])
+            if lo > hi:
+                raise InputError(f"{source}: {key} = {value!r}: low > high")
+            return (lo, hi)
+    except (TypeError, ValueError):
+        pass
+    else:
+        raise AssertionError(f"unsupported spec type {hint}")
+    raise InputError(f"{source}: {key} = {value!r} is not a valid {getattr(hint, '__name__', 'range [low, high]')}")
+
+
+def spec_from_dict(raw: dict, source: str = "spec") -> SceneSpec:
+    spec = _build(SceneSpec, raw, "", source)
+    v = spec.video
+    if v.width_px % 2 or v.height_px % 2:
+        raise InputError(f"{source}: video.width_px and video.height_px must be even for H.264 (yuv420p), "
+                         f"got {v.width_px}x{v.height_px}")
+    return spec
+
+
+def preset_path(name_or_path: str) -> Path:
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        return p
+    return SCENES_DIR / f"{name_or_path}.yaml"
+
+
+def load_preset(name_or_path: str, overrides: dict[str, Any] | None = None) -> SceneSpec:
+    """Preset YAML (safe-loaded) + dotted overrides such as {"video.width_px": 160} -> validated spec."""
+    path = preset_path(name_or_path)
+    if not path.is_file():
+        known = sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
+        raise InputError(f"{path}: preset not found (presets: {', '.join(known)})")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise InputError(f"{path}: garbled YAML") from e
+    if not isinstance(raw, dict):
+        raise InputError(f"{path}: a preset must be a mapping")
+    raw.setdefault("name", path.stem)
+    for dotted, value in (overrides or {}).items():
+        node = raw
+        *parents, leaf = dotted.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return spec_from_dict(raw, str(path))
+
+
+def spec_to_dict(spec: SceneSpec) -> dict:
+    def plain(x):
+        if isinstance(x, tuple):
+            return [plain(v) for v in x]
+        if isinstance(x, dict):
+            return {k: plain(v) for k, v in x.items()}
+        return x
+    return plain(dataclasses.asdict(spec))

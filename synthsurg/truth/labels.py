@@ -1,0 +1,154 @@
+"""Per-frame ground truth of the keypoints, from the simulation (never from the pixels).
+
+visible: inside both rectified views, in front of both cameras, facing them, and not occluded:
+  the first hit of a ray from each camera centre towards the point (against the rendered
+  geometry: tools and tissue) lies no nearer than the point minus the occlusion tolerance.
+difficult (a human could not label it reliably), when visible and any of:
+  - image motion: the rectified left position moved more than difficult_motion_px since the last frame;
+  - hidden sphere: more than difficult_hidden_fraction of the 2.5 mm patch around it is hidden;
+  - highlight: the surface normal is within difficult_highlight_deg of the mirror direction between
+    the scope's light and a camera (the wet surface reflects the light straight back: saturated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from synthsurg.spec import TruthSpec
+from synthsurg.surgt.format import GTFrame
+from synthsurg.surgt.rectify import Rectification
+from synthsurg.truth.boxes import labelling_box
+from synthsurg.truth.keypoints import MaterialPoint, face_normals, positions, to_rectified
+from synthsurg.world.timeline import FrameState
+
+FirstHits = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+# unit-disk sample pattern (Fibonacci spiral) for the patch of the sphere around a keypoint
+_N_PATCH = 32
+_k = np.arange(_N_PATCH) + 0.5
+PATCH_DISK = np.column_stack([np.sqrt(_k / _N_PATCH) * np.cos(_k * 2.399963), np.sqrt(_k / _N_PATCH) * np.sin(_k * 2.399963)])
+
+
+@dataclass(frozen=True)
+class KeypointFrame:
+    """Exact truth of one keypoint in one frame (rectified pixels, mm in the rectified left frame)."""
+
+    uv_left: tuple[float, float]
+    uv_right: tuple[float, float]
+    point_rect_mm: tuple[float, float, float]
+    visible: bool
+    difficult: bool
+    reasons: str  # why not visible or difficult: out_of_view, occluded_tool, occluded_tissue, back_facing, motion, hidden, highlight
+    box_left: tuple[int, int, int, int] | None
+    box_right: tuple[int, int, int, int] | None
+
+    def gt(self) -> GTFrame:
+        if not self.visible:
+            return GTFrame(False, False, None, None)
+        return GTFrame(True, self.difficult, self.box_left, self.box_right)
+
+
+def _occlusion(centres: np.ndarray, targets: np.ndarray, first_hits: FirstHits, tol_mm: float):
+    """For each (camera, target): hit distance - target distance (negative: something is in front) and what."""
+    n_cam, n_pt = len(centres), len(targets)
+    o = np.repeat(centres, n_pt, 0)
+    d = np.tile(targets, (n_cam, 1)) - o
+    dist = np.linalg.norm(d, axis=1)
+    t, what = first_hits(o, d)
+    blocked = t < dist - tol_mm
+    return blocked.reshape(n_cam, n_pt), what.reshape(n_cam, n_pt)
+
+
+def label_frame(state: FrameState, points: list[MaterialPoint], faces: np.ndarray, rect: Rectification,
+                width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits,
+                previous: list[KeypointFrame] | None) -> list[KeypointFrame]:
+    x_world = positions(points, faces, state.tissue_mm)
+    normals = face_normals(points, faces, state.tissue_mm)
+    x_rect, uv_l, uv_r, in_front = to_rectified(x_world, state.world_from_left, rect)
+    centres = np.stack([state.world_from_left[:3, 3], state.world_from_right[:3, 3]])
+    light = state.world_from_light[:3, 3]
+    blocked, what = _occlusion(centres, x_world, first_hits, spec.occlusion_tolerance_mm)
+    out = []
+    for k in range(len(points)):
+        reasons = []
+        inside = all(0 <= uv[k, 0] <= width_px - 1 and 0 <= uv[k, 1] <= height_px - 1 for uv in (uv_l, uv_r))
+        if not (inside and in_front[k]):
+            reasons.append("out_of_view")
+        to_cams = centres - x_world[k]
+        if np.any(to_cams @ normals[k] <= 0):
+            reasons.append("back_facing")
+        if blocked[:, k].any():
+            reasons.append("occluded_tool" if np.any(what[blocked[:, k], k] > 0) else "occluded_tissue")
+        visible = not reasons
+        difficult = False
+        box_l = box_r = None
+        if visible:
+            if previous is not None and np.linalg.norm(uv_l[k] - np.array(previous[k].uv_left)) > spec.difficult_motion_px:
+                reasons.append("motion")
+            if _hidden_fraction(x_world[k], normals[k], centres, first_hits, spec) > spec.difficult_hidden_fraction:
+                reasons.append("hidden")
+            to_light = (light - x_world[k]) / np.linalg.norm(light - x_world[k])
+            for c in to_cams:
+                half = c / np.linalg.norm(c) + to_light
+                half /= np.linalg.norm(half)
+                if np.degrees(np.arccos(np.clip(half @ normals[k], -1, 1))) < spec.difficult_highlight_deg:
+                    reasons.append("highlight")
+                    break
+            difficult = bool(reasons)
+            box_l = labelling_box(rect.p1, x_rect[k], tuple(uv_l[k]), spec.sphere_radius_mm)
+            box_r = labelling_box(rect.p2, x_rect[k], tuple(uv_r[k]), spec.sphere_radius_mm)
+        out.append(KeypointFrame(tuple(map(float, uv_l[k])), tuple(map(float, uv_r[k])), tuple(map(float, x_rect[k])),
+                                 visible, difficult, "+".join(reasons), box_l, box_r))
+    return out
+
+
+def _hidden_fraction(x: np.ndarray, n: np.ndarray, centres: np.ndarray, first_hits: FirstHits, spec: TruthSpec) -> float:
+    """Share of the sphere's surface patch (a disk of its radius in the tangent plane) hidden from a camera."""
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    patch = x + spec.sphere_radius_mm * (PATCH_DISK[:, :1] * a + PATCH_DISK[:, 1:] * b)
+    # the flat disk dips below a curved surface by a fraction of a mm: only clearer blockers count
+    blocked, _ = _occlusion(centres, patch, first_hits, max(spec.occlusion_tolerance_mm, 0.3 * spec.sphere_radius_mm))
+    return float(blocked.mean(axis=1).max())
+
+
+def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, texture: np.ndarray, rect: Rectification,
+                     width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
+                     rng: np.random.Generator, n_candidates: int = 300) -> list[MaterialPoint]:
+    """n material points on visible, well-textured tissue near the middle of the first frame."""
+    import cv2 as cv
+
+    from synthsurg.truth.keypoints import pick_keypoints
+
+    x_face = state.tissue_mm[faces].mean(axis=1)
+    _, uv_l, _, front = to_rectified(x_face, state.world_from_left, rect)
+    central = front & (np.abs(uv_l[:, 0] - width_px / 2) < 0.3 * width_px) & \
+        (np.abs(uv_l[:, 1] - height_px / 2) < 0.3 * height_px)
+    pool = np.flatnonzero(central)
+    if len(pool) == 0:
+        return []
+    picked = rng.choice(pool, size=min(n_candidates, len(pool)), replace=False)
+    bary = rng.dirichlet([2.0, 2.0, 2.0], size=len(picked))
+    cands = [MaterialPoint(int(f), tuple(map(float, b))) for f, b in zip(picked, bary)]
+    labels = label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None)
+    # texture contrast around each point: local standard deviation of the texture's grey level
+    grey = cv.cvtColor(texture, cv.COLOR_RGB2GRAY).astype(np.float32) / 255
+    win = max(3, texture.shape[0] // 48) | 1
+    mean = cv.blur(grey, (win, win))
+    std = np.sqrt(np.maximum(cv.blur(grey * grey, (win, win)) - mean * mean, 0))
+    pts_uv = np.einsum("kj,kjd->kd", bary, uv[faces[picked]])
+    tex_h, tex_w = grey.shape
+    jj = np.clip((pts_uv[:, 0] * (tex_w - 1)).round().astype(int), 0, tex_w - 1)
+    ii = np.clip(((1 - pts_uv[:, 1]) * (tex_h - 1)).round().astype(int), 0, tex_h - 1)
+    ok = np.array([lab.visible and not lab.difficult
+                   and all(0 <= b[0] and 0 <= b[1] and b[0] + b[2] < width_px and b[1] + b[3] < height_px
+                           for b in (lab.box_left, lab.box_right)) for lab in labels])
+    scores = np.where(ok, std[ii, jj], -np.inf)
+    keep = np.flatnonzero(np.isfinite(scores))
+    chosen = pick_keypoints([cands[i] for i in keep], scores[keep], positions([cands[i] for i in keep], faces,
+                            state.tissue_mm), n, min_separation_mm=3 * spec.sphere_radius_mm)
+    return chosen

@@ -1,0 +1,128 @@
+"""Camera paths over time: static, robotic (smooth moves, holds, zoom) and handheld (tremor + drift).
+
+A pose is a 4x4 world-from-camera matrix with OpenCV camera axes (x right, y down, z forward).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from synthsurg.rng import uniform
+from synthsurg.spec import CameraSpec
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """World-from-camera pose at `eye` looking at `target`, with image-up as close to `up` as possible."""
+    z = target - eye
+    z = z / np.linalg.norm(z)
+    y = -(up - np.dot(up, z) * z)
+    y = y / np.linalg.norm(y)
+    x = np.cross(y, z)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, z, eye
+    return m
+
+
+@dataclass(frozen=True)
+class View:
+    """Where the camera looks from: target (x, y) on the tissue, distance, tilt, azimuth, roll."""
+
+    tx_mm: float
+    ty_mm: float
+    distance_mm: float
+    tilt_deg: float
+    azimuth_deg: float
+    roll_deg: float
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.tx_mm, self.ty_mm, self.distance_mm, self.tilt_deg, self.azimuth_deg, self.roll_deg])
+
+
+def pose_from_view(v: np.ndarray, surface_z: Callable[[float, float], float]) -> np.ndarray:
+    tx, ty, dist, tilt, az, roll = v
+    target = np.array([tx, ty, surface_z(tx, ty)])
+    t, a = np.radians(tilt), np.radians(az)
+    eye = target + dist * np.array([np.sin(t) * np.cos(a), np.sin(t) * np.sin(a), np.cos(t)])
+    r = np.radians(roll)
+    return look_at(eye, target, np.array([np.cos(r + np.pi / 2), np.sin(r + np.pi / 2), 0.0]) + 1e-9)
+
+
+def _smoothstep(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0, 1)
+    return s * s * (3 - 2 * s)
+
+
+def sample_view(spec: CameraSpec, rng: np.random.Generator, around=(0.0, 0.0), spread_mm: float = 0.0) -> np.ndarray:
+    return View(around[0] + rng.uniform(-1, 1) * spread_mm, around[1] + rng.uniform(-1, 1) * spread_mm,
+                uniform(rng, spec.distance_mm), uniform(rng, spec.tilt_deg), rng.uniform(0, 360),
+                rng.uniform(-30, 30)).as_array()
+
+
+def camera_views(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(n, 6) view parameters over time, before tremor."""
+    base = sample_view(spec, rng)
+    n = len(times_s)
+    if spec.path == "static":
+        return np.repeat(base[None], n, 0)
+    if spec.path == "handheld":
+        views = np.repeat(base[None], n, 0)
+        for dim, amp in ((0, spec.drift_mm), (1, spec.drift_mm), (2, spec.drift_mm), (3, 1.5), (5, 2.0)):
+            for _ in range(2):  # slow drift: two sinusoids of 0.05-0.3 Hz
+                f, ph = rng.uniform(0.05, 0.3), rng.uniform(0, 2 * np.pi)
+                views[:, dim] += 0.5 * amp * np.sin(2 * np.pi * f * times_s + ph)
+        return views
+    # robotic: hold, move, hold, move ... between sampled views
+    keys_t, keys_v = [0.0], [base]
+    t = uniform(rng, spec.hold_s)
+    while t < times_s[-1] + 1:
+        v = keys_v[-1].copy()
+        ang = rng.uniform(0, 2 * np.pi)
+        step = uniform(rng, spec.move_mm)
+        v[0] += step * np.cos(ang)
+        v[1] += step * np.sin(ang)
+        v[0:2] *= 0.8  # stay near the middle of the tissue patch
+        lo, hi = spec.distance_mm
+        v[2] = np.clip(v[2] + uniform(rng, spec.zoom_mm), 0.7 * lo, 1.3 * hi)
+        v[3] = np.clip(v[3] + rng.uniform(-8, 8), *spec.tilt_deg)
+        v[4] += rng.uniform(-20, 20)
+        keys_t += [t, t + uniform(rng, spec.move_s)]
+        keys_v += [keys_v[-1], v]
+        t = keys_t[-1] + uniform(rng, spec.hold_s)
+    keys_t, keys_v = np.array(keys_t), np.array(keys_v)
+    views = np.empty((n, 6))
+    for i, ti in enumerate(times_s):
+        k = np.searchsorted(keys_t, ti, side="right") - 1
+        if k + 1 >= len(keys_t):
+            views[i] = keys_v[-1]
+            continue
+        s = _smoothstep((ti - keys_t[k]) / max(keys_t[k + 1] - keys_t[k], 1e-9))
+        views[i] = (1 - s) * keys_v[k] + s * keys_v[k + 1]
+    return views
+
+
+def tremor_rotations(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3, 3) small camera-frame rotations: 8-12 Hz physiological tremor (handheld only)."""
+    import cv2 as cv
+
+    n = len(times_s)
+    if spec.path != "handheld" or spec.tremor_deg == 0:
+        return np.repeat(np.eye(3)[None], n, 0)
+    angles = np.zeros((n, 3))
+    for axis in range(3):
+        for _ in range(2):
+            f, ph = uniform(rng, spec.tremor_hz), rng.uniform(0, 2 * np.pi)
+            angles[:, axis] += 0.5 * spec.tremor_deg * (0.3 if axis == 2 else 1.0) * np.sin(2 * np.pi * f * times_s + ph)
+    return np.stack([cv.Rodrigues(np.radians(a))[0] for a in angles])
+
+
+def camera_poses(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator,
+                 surface_z: Callable[[float, float], float]) -> np.ndarray:
+    """(n, 4, 4) world-from-left-camera poses."""
+    views = camera_views(spec, times_s, rng)
+    tremor = tremor_rotations(spec, times_s, rng)
+    poses = np.stack([pose_from_view(v, surface_z) for v in views])
+    poses[:, :3, :3] = poses[:, :3, :3] @ tremor
+    return poses

@@ -1,0 +1,108 @@
+"""The world of one video: assets sampled once from the seed, and its state at any frame.
+
+FrameState holds everything the renderer and the ground truth need for one frame, in world mm.
+Tissue vertices are rounded to float32 (what the renderer gets) and kept as float64, so the
+ground truth is computed on exactly the rendered surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthsurg.rng import child_rng
+from synthsurg.spec import SceneSpec
+from synthsurg.world.camera_path import camera_poses
+from synthsurg.world.deform import DeformParams, deform, sample_deform
+from synthsurg.world.rig import StereoRig, make_rig
+from synthsurg.world.texture import tissue_texture
+from synthsurg.world.tissue import TissueMesh, make_tissue
+from synthsurg.world.tools import ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
+
+
+@dataclass(frozen=True, eq=False)
+class FrameState:
+    index: int
+    t_s: float
+    tissue_mm: np.ndarray  # (N, 3)
+    tools_mm: tuple[np.ndarray, ...]  # per tool, (Ni, 3)
+    world_from_left: np.ndarray  # 4x4, OpenCV camera axes
+    world_from_right: np.ndarray
+    world_from_light: np.ndarray  # spot light at the scope tip, looking along the view
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    spec: SceneSpec
+    rig: StereoRig
+    tissue: TissueMesh
+    texture: np.ndarray  # sRGB uint8 (H, W, 3)
+    roughness: float
+    deform: DeformParams
+    tool_meshes: tuple[ToolMesh, ...]
+    passes: tuple[ToolPass, ...]
+    poses: np.ndarray  # (n_frames, 4, 4) world-from-left
+    target_mm: np.ndarray  # where the camera first looks
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.poses)
+
+    def time_s(self, frame: int) -> float:
+        return frame / self.spec.video.fps_hz
+
+    def surface_z(self, x: float, y: float) -> float:
+        """Rest height of the tissue at (x, y), bilinear on the grid."""
+        n, size = self.tissue.grid, self.spec.tissue.size_mm
+        z = self.tissue.vertices_mm[:, 2].reshape(n, n)
+        fx = np.clip((x + size / 2) / size * (n - 1), 0, n - 1.000001)
+        fy = np.clip((y + size / 2) / size * (n - 1), 0, n - 1.000001)
+        j, i = int(fx), int(fy)
+        a, b = fx - j, fy - i
+        return float((1 - a) * (1 - b) * z[i, j] + a * (1 - b) * z[i, j + 1] + (1 - a) * b * z[i + 1, j]
+                     + a * b * z[i + 1, j + 1])
+
+    def state(self, frame: int) -> FrameState:
+        t = self.time_s(frame)
+        tools, contacts = [], []
+        for mesh, tp in zip(self.tool_meshes, self.passes):
+            v, tip = tool_vertices(mesh, tp, t, self.surface_z(*self.target_mm[:2]))
+            tools.append(v.astype(np.float32).astype(np.float64))
+            if tp.active(t):
+                depth = self.surface_z(tip[0], tip[1]) - tip[2]
+                if depth > 0:
+                    contacts.append((float(tip[0]), float(tip[1]), float(depth)))
+        tissue = deform(self.tissue.vertices_mm, t, self.deform, contacts).astype(np.float32).astype(np.float64)
+        left = self.poses[frame]
+        right = left @ np.linalg.inv(self.rig.right_from_left())
+        light = left.copy()
+        light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
+        return FrameState(frame, t, tissue, tuple(tools), left, right, light)
+
+
+def build_world(spec: SceneSpec, seed: int, video: int) -> World:
+    """Everything random about one video, drawn from named child generators of (seed, video)."""
+    def rng(part: str) -> np.random.Generator:
+        return child_rng(seed, "video", video, part)
+
+    rig = make_rig(spec.rig, spec.video, rng("rig"))
+    tissue = make_tissue(spec.tissue, rng("tissue"))
+    texture = tissue_texture(rng("texture"), spec.tissue.texture_px, spec.tissue.vessels)
+    roughness = float(rng("material").uniform(*spec.tissue.roughness))
+    times = np.arange(spec.video.n_frames) / spec.video.fps_hz
+    world = World(spec, rig, tissue, texture, roughness, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
+                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3))
+    poses = camera_poses(spec.camera, times, rng("camera"), world.surface_z)
+    # the camera's first target: where its optical axis meets the rest surface
+    eye, axis = poses[0][:3, 3], poses[0][:3, 2]
+    s = (eye[2] - world.surface_z(eye[0], eye[1])) / max(-axis[2], 1e-6)
+    for _ in range(5):
+        p = eye + s * axis
+        s += (world.surface_z(p[0], p[1]) - p[2]) / min(axis[2], -1e-6)
+    target = eye + s * axis
+    target[2] = world.surface_z(target[0], target[1])
+    reach = 1.5 * spec.camera.distance_mm[1] * np.tan(np.radians(spec.rig.hfov_deg[1]) / 2) + 20
+    passes = sample_passes(spec.tools, times[-1] + 1 / spec.video.fps_hz, target, reach, rng("tools"))
+    meshes = tuple(tool_mesh(p.kind, spec.tools.shaft_radius_mm) for p in passes)
+    return World(spec, rig, tissue, texture, roughness, world.deform, meshes, tuple(passes), poses, target)

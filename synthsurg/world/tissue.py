@@ -1,0 +1,70 @@
+"""Procedural tissue surface: a heightfield patch (mm) with organ-like curvature, bulges and folds.
+
+The rest surface z = h(x, y) lies under a camera looking down -z; the texture covers the patch
+once (no repeat seams). Triangles are wound so that normals point up (+z), towards the camera.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthsurg.rng import uniform
+from synthsurg.spec import TissueSpec
+
+
+@dataclass(frozen=True, eq=False)
+class TissueMesh:
+    vertices_mm: np.ndarray  # (N, 3) float64, rest shape
+    faces: np.ndarray  # (M, 3) int64
+    uv: np.ndarray  # (N, 2) float64
+    grid: int  # vertices per side (vertex (i, j) is index i * grid + j)
+
+    def to_trimesh(self):
+        import trimesh
+
+        return trimesh.Trimesh(self.vertices_mm, self.faces, process=False)
+
+
+def grid_faces(n: int) -> np.ndarray:
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    # (x along j, y along i): a-b-d and a-d-c are counter-clockwise seen from +z
+    return np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]).astype(np.int64)
+
+
+def height_mm(x: np.ndarray, y: np.ndarray, spec: TissueSpec, rng: np.random.Generator) -> np.ndarray:
+    half = spec.size_mm / 2
+    r2 = (x ** 2 + y ** 2) / half ** 2
+    z = uniform(rng, spec.dome_mm) * (1 - r2)  # convex, organ-like
+    for _ in range(spec.bumps):
+        cx, cy = rng.uniform(-0.8, 0.8, 2) * half
+        rad = uniform(rng, spec.bump_radius_mm)
+        z += uniform(rng, spec.bump_height_mm) * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * rad ** 2))
+    for _ in range(spec.folds):
+        ang = rng.uniform(0, np.pi)
+        period = uniform(rng, spec.fold_period_mm)
+        s = x * np.cos(ang) + y * np.sin(ang)
+        envelope = np.exp(-((x * np.sin(ang) - y * np.cos(ang)) ** 2) / (2 * (0.4 * half) ** 2))
+        z += uniform(rng, spec.fold_amp_mm) * envelope * np.sin(2 * np.pi * s / period + rng.uniform(0, 2 * np.pi))
+    return z
+
+
+def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:
+    n = spec.grid
+    xs = np.linspace(-spec.size_mm / 2, spec.size_mm / 2, n)
+    x, y = np.meshgrid(xs, xs)  # x along j, y along i
+    z = height_mm(x, y, spec, rng)
+    vertices = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
+    uv = np.stack([x.ravel(), y.ravel()], 1) / spec.size_mm + 0.5  # the texture covers the patch once
+    return TissueMesh(vertices, grid_faces(n), uv, n)
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted vertex normals, unit length."""
+    fn = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
+    vn = np.zeros_like(vertices)
+    for c in range(3):
+        np.add.at(vn, faces[:, c], fn)
+    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)

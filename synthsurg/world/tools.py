@@ -1,0 +1,116 @@
+"""Instrument primitives (metallic shaft + jaw tips; an ultrasound probe block) and their passes.
+
+A pass enters the field from outside, sweeps over the target at a few mm height (optionally
+dipping to touch and push the tissue) and leaves. Outside its pass a tool is parked far below
+the tissue, where no camera sees it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthsurg.rng import uniform
+from synthsurg.spec import ToolsSpec
+
+PARK_MM = np.array([0.0, 0.0, -1.0e4])
+SHAFT_MM = 220.0
+
+
+@dataclass(frozen=True, eq=False)
+class ToolMesh:
+    kind: str
+    vertices_mm: np.ndarray  # local frame: tip at the origin, shaft along +z
+    faces: np.ndarray
+
+
+def _merge(parts) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    m = trimesh.util.concatenate(parts)
+    return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)
+
+
+def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
+    import trimesh
+
+    r = shaft_radius_mm
+    shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
+    shaft.apply_translation([0, 0, SHAFT_MM / 2 + (0 if kind == "grasper" else 6)])
+    if kind == "probe":  # a rounded block with the transducer face at the tip
+        block = trimesh.creation.box(extents=[3.2 * r, 5.5 * r, 8.0])
+        block.apply_translation([0, 0, 4.0])
+        v, f = _merge([shaft, block])
+    else:
+        jaws = []
+        for side in (-1, 1):
+            jaw = trimesh.creation.box(extents=[0.6 * r, 1.4 * r, 10.0])
+            rot = trimesh.transformations.rotation_matrix(np.radians(12 * side), [0, 1, 0])
+            jaw.apply_transform(rot)
+            jaw.apply_translation([side * 0.6 * r, 0, 5.0])
+            jaws.append(jaw)
+        v, f = _merge([shaft, *jaws])
+    return ToolMesh(kind, v, f)
+
+
+@dataclass(frozen=True)
+class ToolPass:
+    kind: str
+    start_s: float
+    duration_s: float
+    entry_mm: tuple[float, float, float]  # tip positions (world) at the pass start and end
+    exit_mm: tuple[float, float, float]
+    axis: tuple[float, float, float]  # unit vector from the tip up the shaft
+    touch_mm: float  # 0: passes over; > 0: dips this far below the rest surface mid-pass
+
+    def active(self, t_s: float) -> bool:
+        return self.start_s <= t_s <= self.start_s + self.duration_s
+
+    def tip(self, t_s: float, surface_z: float) -> np.ndarray:
+        s = np.clip((t_s - self.start_s) / self.duration_s, 0, 1)
+        p = (1 - s) * np.array(self.entry_mm) + s * np.array(self.exit_mm)
+        if self.touch_mm > 0:
+            dip = np.sin(np.pi * s) ** 4  # reaches the surface only around mid-pass
+            p[2] = (1 - dip) * p[2] + dip * (surface_z - self.touch_mm)
+        return p
+
+
+def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, reach_mm: float,
+                  rng: np.random.Generator) -> list[ToolPass]:
+    passes = []
+    for i in range(spec.count):
+        kind = spec.kind if spec.kind != "mixed" else str(rng.choice(["grasper", "probe"]))
+        dur = min(uniform(rng, spec.pass_s), duration_s)
+        slot = duration_s / spec.count
+        start = i * slot + rng.uniform(0, max(slot - dur, 0))
+        ang = rng.uniform(0, 2 * np.pi)
+        d = np.array([np.cos(ang), np.sin(ang), 0.0])
+        h = uniform(rng, spec.height_mm)
+        over = target_mm + rng.uniform(-3, 3, 3) * np.array([1, 1, 0])
+        entry = over - reach_mm * d + np.array([0, 0, h])
+        exit_ = over + reach_mm * d + np.array([0, 0, h])
+        elev = np.radians(rng.uniform(30, 55))
+        axis = -d * np.cos(elev) + np.array([0, 0, np.sin(elev)])  # shaft trails back towards the entry side
+        touch = uniform(rng, (1.0, 2.5)) if rng.random() < spec.touch_fraction else 0.0
+        passes.append(ToolPass(kind, float(start), float(dur), tuple(map(float, entry)), tuple(map(float, exit_)),
+                               tuple(map(float, axis)), float(touch)))
+    return passes
+
+
+def rotation_to(axis: np.ndarray) -> np.ndarray:
+    """Rotation taking local +z to `axis`."""
+    z = axis / np.linalg.norm(axis)
+    x = np.cross([0.0, 1.0, 0.0], z)
+    if np.linalg.norm(x) < 1e-6:
+        x = np.cross([1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], 1)
+
+
+def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """World vertices of a tool at time t, and its tip (parked far away when not in its pass)."""
+    if not tp.active(t_s):
+        return mesh.vertices_mm + PARK_MM, PARK_MM
+    tip = tp.tip(t_s, surface_z)
+    return mesh.vertices_mm @ rotation_to(np.array(tp.axis)).T + tip, tip
