@@ -57,17 +57,26 @@ class StereoVideoWriter:
 
         if width_px % 2 or height_px % 2:
             raise InputError(f"H.264 (yuv420p) needs even frame sizes, got {width_px}x{height_px}")
-        self._container = av.open(str(path), mode="w", format="mp4")
-        self._stream = self._container.add_stream("libx264", rate=Fraction(fps).limit_denominator(1001))
+        # bitexact: no creation time or muxer version in the header, so equal frames give equal files
+        self._container = av.open(str(path), mode="w", format="mp4", options={"fflags": "+bitexact"})
+        rate = Fraction(fps).limit_denominator(1001)
+        self._stream = self._container.add_stream("libx264", rate=rate)
         self._stream.width = width_px
         self._stream.height = height_px
         self._stream.pix_fmt = "yuv420p"
-        # single-threaded x264 with fixed settings: the same frames give the same bytes
-        self._stream.options = {"crf": str(crf), "preset": preset, "threads": "1"}
+        # the same frames must give the same bytes: one thread, and no lookahead or B-frames
+        # (zerolatency), whose decisions were seen to change when other work ran between frames
+        self._stream.options = {"crf": str(crf), "preset": preset, "tune": "zerolatency", "threads": "1"}
         self._av = av
+        self._n = 0
+        self._time_base = 1 / rate
 
     def write(self, frame_bgr: np.ndarray) -> None:
         frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(frame_bgr), format="bgr24")
+        frame = frame.reformat(format="yuv420p", threads=1)  # threaded swscale was not reproducible
+        frame.pts = self._n  # explicit timestamps (in frames): rate control must not see anything else
+        frame.time_base = self._time_base
+        self._n += 1
         for packet in self._stream.encode(frame):
             self._container.mux(packet)
 

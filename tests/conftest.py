@@ -19,3 +19,27 @@ def tiny_dataset(tmp_path: Path) -> Path:
                           [[0], [0, 20]]),
         ("case_2", "1"): ([moving_gt(n)], [[5]]),
     })
+
+
+TINY = {"video": {"width_px": 160, "height_px": 128, "n_frames": 24, "spp": 1, "fps_hz": 25},
+        "tissue": {"grid": 64, "texture_px": 256}}
+
+
+def tiny_spec(**sections):
+    """The default scene at 160x128, 24 frames, 1 spp; `sections` override whole spec sections' keys."""
+    from synthsurg.spec import spec_from_dict
+
+    raw = {k: dict(v) for k, v in TINY.items()}
+    for name, values in sections.items():
+        raw.setdefault(name, {}).update(values)
+    return spec_from_dict(raw, "tiny test spec")
+
+
+@pytest.fixture(scope="session")
+def generated(tmp_path_factory) -> Path:
+    """A small generated dataset: 3 videos (2 cases), 2 keypoints each, distorted rigs, one tool pass."""
+    from synthsurg.pipeline import generate
+
+    out = tmp_path_factory.mktemp("gen") / "ds"
+    generate(tiny_spec(), out, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
+    return out

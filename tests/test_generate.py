@@ -1,0 +1,104 @@
+"""Generated datasets end to end: read back by the toolkit, scored perfectly by the oracle,
+deterministic, resumable, and never overwritten by accident."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from synthsurg.cli import main
+from synthsurg.errors import InputError
+from synthsurg.files import sha256_of
+from synthsurg.pipeline import generate
+from synthsurg.surgt.format import read_config
+from synthsurg.surgt.protocol import load_video
+from synthsurg.surgt.rectify import stereo_rectify
+from tests.conftest import tiny_spec
+
+
+def video_folders(root: Path):
+    return sorted(p for p in (root / "test").glob("case_*/*") if p.is_dir())
+
+
+def test_layout_and_readers(generated):
+    cfg = read_config(generated / "config.yaml")
+    test = [s for s in cfg.subsets if s.name == "test"][0]
+    assert [(v.case, v.video) for v in test.videos] == [("case_1", "1"), ("case_1", "2"), ("case_2", "1")]
+    for entry in test.videos:
+        data = load_video(entry.path)
+        assert data.info.width_px == 160 and data.info.height_px == 128 and len(data.gt) == 2
+        assert all(len(g) == 24 for g in data.gt) and len(entry.anchors) == 2
+        assert all(a and a[0] < 24 for a in entry.anchors)
+        assert np.any(data.calib.d1) and not np.allclose(data.calib.r, np.eye(3))  # rectification is not identity
+    manifest = json.loads((generated / "manifest.json").read_text())
+    assert manifest["files"]["test/case_1/1/gt_rectified_0.yaml"] == sha256_of(generated / "test/case_1/1/gt_rectified_0.yaml")
+    assert manifest["packages"]["mitsuba"] and (generated / "spec.yaml").is_file()
+    assert not list(generated.rglob("*.partial"))
+
+
+def test_oracle_scores_exactly_one(generated, tmp_path):
+    out = tmp_path / "s.json"
+    assert main(["evaluate", str(generated), "--tracker", "oracle", "--json", str(out), "--quiet"]) == 0
+    d = json.loads(out.read_text())["test"]
+    assert (d["rob_2d"], d["acc_2d"], d["rob_3d"], d["eao"]) == (1.0, 1.0, 1.0, 1.0)
+    assert d["err_2d"] == 0.0 and d["err_3d"] == 0.0
+
+
+def test_q_reconstructs_the_simulated_point(generated):
+    for folder in video_folders(generated):
+        data = load_video(folder)
+        q = stereo_rectify(data.calib, data.info.width_px, data.info.height_px).q
+        rows = np.genfromtxt(folder / "gt_exact_0.csv", delimiter=",", skip_header=2,
+                             usecols=(0, 1, 4, 5, 6, 7, 8, 9, 10))
+        assert len(rows) == 24
+        u_l, v_l, u_r, v_r = rows[:, 2], rows[:, 3], rows[:, 4], rows[:, 5]
+        assert np.abs(v_l - v_r).max() < 1e-9  # rectified: same row
+        hom = q @ np.stack([u_l, v_l, u_l - u_r, np.ones(len(u_l))])
+        assert np.abs((hom[:3] / hom[3]).T - rows[:, 6:9]).max() < 1e-6  # mm
+        # the integer boxes are centred on the rounded exact pixel
+        for f, g in enumerate(data.gt[0]):
+            if g.box_left is not None:
+                assert g.box_left[0] + g.box_left[2] // 2 == round(u_l[f])
+                assert g.box_right[1] + g.box_right[3] // 2 == round(v_r[f])
+
+
+def test_same_seed_same_bytes(generated, tmp_path):
+    again = tmp_path / "again"
+    generate(tiny_spec(), again, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
+    for a, b in zip(video_folders(generated), video_folders(again)):
+        for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "calibration.yaml", "info.yaml",
+                     "video.mp4"):
+            assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    other = tmp_path / "other"
+    generate(tiny_spec(), other, n=1, seed=8, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
+    assert (other / "test/case_1/1/calibration.yaml").read_bytes() != (generated / "test/case_1/1/calibration.yaml").read_bytes()
+
+
+def test_resume_redoes_only_unfinished_and_refuses_other_args(tmp_path):
+    spec = tiny_spec(video={"n_frames": 6})
+    out = tmp_path / "ds"
+    generate(spec, out, n=2, seed=1, variant="llvm_ad_rgb", progress=False)
+    kept = out / "test/case_1/1/video.mp4"
+    before = kept.stat().st_mtime_ns
+    second = out / "test/case_1/2"
+    digest = sha256_of(second / "gt_rectified_0.yaml")
+    # a crash mid-video leaves only a .partial folder: simulate it
+    second.rename(second.with_name(".2.partial"))
+    generate(spec, out, n=2, seed=1, variant="llvm_ad_rgb", progress=False)
+    assert kept.stat().st_mtime_ns == before and sha256_of(second / "gt_rectified_0.yaml") == digest
+    assert not (out / "test/case_1/.2.partial").exists()
+    with pytest.raises(InputError, match="--overwrite"):
+        generate(spec, out, n=2, seed=2, variant="llvm_ad_rgb", progress=False)
+    generate(spec, out, n=1, seed=2, variant="llvm_ad_rgb", overwrite=True, progress=False)
+    assert not (out / "test/case_1/2").exists()
+
+
+def test_cli_bad_arguments_one_line(tmp_path):
+    for args, needle in ((["--resolution", "161x128"], "must be even"), (["--resolution", "big"], "WxH"),
+                         (["--preset", "nope"], "preset not found"), (["--n", "0"], "--n must be at least 1")):
+        r = subprocess.run([sys.executable, "generate.py", "--out", str(tmp_path / "x"), "--quiet", *args],
+                           capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+        assert r.returncode == 2 and needle in r.stderr and r.stderr.strip().count("\n") == 0, r.stderr
