@@ -32,7 +32,7 @@ from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_y
 from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
-from synthsurg.video import StereoVideoWriter, stack_stereo
+from synthsurg.video import BackgroundWriter, StereoVideoWriter, stack_stereo
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import build_world
 
@@ -69,7 +69,7 @@ def exact_csv(frames: list[KeypointFrame], k: int, point) -> str:
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
                  on_frame: Callable[[], None] = lambda: None) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
-    from synthsurg.render.optics import distort, to_srgb8
+    from synthsurg.render.optics import distort
     from synthsurg.render.renderer import MitsubaRenderer
 
     world = build_world(spec, seed, job.index)
@@ -92,20 +92,23 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
     truth: list[list[KeypointFrame]] = [[] for _ in points]
     previous = None
-    with StereoVideoWriter(tmp / "video.mp4", (1 if v.stack == "vertical" else 2) * rig.width_px,
-                           (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf) as writer:
+
+    def raw_stereo(pair: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        return stack_stereo(*(distort(img, view) for img, view in zip(pair, views)), v.stack)
+
+    writer = StereoVideoWriter(tmp / "video.mp4", (1 if v.stack == "vertical" else 2) * rig.width_px,
+                               (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf,
+                               preset=v.x264_preset, channels="rgb")
+    with BackgroundWriter(writer, raw_stereo) as background:
         for f in range(v.n_frames):
             if f:
                 state = world.state(f)
                 renderer.update(state)
-            left, right = renderer.render(f)
+            background.put(renderer.render_srgb8(f, spec.light.exposure))
             previous = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
                                    renderer.first_hits, previous)
             for k, kf in enumerate(previous):
                 truth[k].append(kf)
-            views_8 = [to_srgb8(distort(img, view), spec.light.exposure)[..., ::-1] for img, view in
-                       zip((left, right), views)]
-            writer.write(stack_stereo(*views_8, v.stack))
             on_frame()
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
     for k, (name, frames) in enumerate(zip(names, truth)):

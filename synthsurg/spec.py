@@ -34,6 +34,7 @@ class VideoSpec:
     spp: int = _f(2, 1, 4096, "samples per pixel")
     stack: str = _f("horizontal", doc="horizontal | vertical")
     crf: int = _f(18, 0, 51, "x264 constant rate factor")
+    x264_preset: str = _f("veryfast", doc="x264 speed preset")
 
 
 @dataclass(frozen=True)
@@ -128,13 +129,14 @@ class SceneSpec:
     truth: TruthSpec = field(default_factory=TruthSpec)
 
 
-_CHOICES = {("video", "stack"): ("horizontal", "vertical"), ("tools", "kind"): ("grasper", "probe", "mixed"),
+_CHOICES = {("video", "stack"): ("horizontal", "vertical"),
+            ("video", "x264_preset"): ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"), ("tools", "kind"): ("grasper", "probe", "mixed"),
             ("camera", "path"): ("static", "robotic", "handheld")}
 
 
 def _build(cls, raw: Any, where: str, source: str):
     if not isinstance(raw, dict):
-        raise InputError(f"{source}: {where or 'top level'} must be a mapping")
+        raise InputError(f"{source}: {where.rstrip('.') or 'top level'} must be a mapping")
     hints = typing.get_type_hints(cls)
     names = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(raw) - set(names))

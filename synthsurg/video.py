@@ -50,8 +50,9 @@ def read_frames(path: Path) -> Iterator[np.ndarray]:
 class StereoVideoWriter:
     """Writes stacked stereo frames to an H.264 file frame by frame (memory does not grow)."""
 
+
     def __init__(self, path: Path, width_px: int, height_px: int, fps: float, crf: int = 18,
-                 preset: str = "medium"):
+                 preset: str = "medium", channels: str = "bgr"):
         import av
         from fractions import Fraction
 
@@ -68,11 +69,13 @@ class StereoVideoWriter:
         # (zerolatency), whose decisions were seen to change when other work ran between frames
         self._stream.options = {"crf": str(crf), "preset": preset, "tune": "zerolatency", "threads": "1"}
         self._av = av
+        self._format = {"bgr": "bgr24", "rgb": "rgb24"}[channels]
         self._n = 0
         self._time_base = 1 / rate
 
-    def write(self, frame_bgr: np.ndarray) -> None:
-        frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(frame_bgr), format="bgr24")
+    def write(self, frame: np.ndarray) -> None:
+        """One stacked frame, uint8 (H, W, 3) in the channel order given at construction."""
+        frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(frame), format=self._format)
         frame = frame.reformat(format="yuv420p", threads=1)  # threaded swscale was not reproducible
         frame.pts = self._n  # explicit timestamps (in frames): rate control must not see anything else
         frame.time_base = self._time_base
@@ -90,3 +93,55 @@ class StereoVideoWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class BackgroundWriter:
+    """Feeds a StereoVideoWriter from a worker thread: `prepare(item) -> frame` and the encoding of
+    frame i overlap the rendering of frame i + 1. Frames keep their order; an error in the worker
+    is raised again by put() or close()."""
+
+    def __init__(self, writer: StereoVideoWriter, prepare, depth: int = 2):
+        import queue
+        import threading
+
+        self._writer = writer
+        self._prepare = prepare
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="synthsurg-encoder", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    self._writer.write(self._prepare(item))
+                except BaseException as e:  # re-raised in the caller's thread
+                    self._error = e
+
+    def _check(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def put(self, item) -> None:
+        self._check()
+        self._queue.put(item)
+
+    def close(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
+        self._check()
+        self._writer.close()
+
+    def __enter__(self) -> "BackgroundWriter":
+        return self
+
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:  # stop the worker; the partial file is discarded by the caller
+            self._queue.put(None)
+            self._thread.join()

@@ -108,10 +108,36 @@ class MitsubaRenderer:
         return tuple(np.array(mi.render(self.scene, sensor=i, spp=self.spp, seed=2 * seed + i))
                      for i in range(2))  # type: ignore[return-value]
 
+    def render_srgb8(self, seed: int, exposure: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """The same renders tone-mapped to sRGB uint8 (H, W, 3), RGB; clipped as a sensor saturates.
+
+        The sRGB curve runs in drjit on the render's own buffer (fused, on all cores) and only
+        bytes come back, which is cheaper than the float image plus a numpy pass.
+        """
+        import drjit as dr
+
+        mi = self.mi
+        out = []
+        for i in range(2):
+            x = dr.clip(mi.render(self.scene, sensor=i, spp=self.spp, seed=2 * seed + i) * exposure, 0.0, 1.0)
+            srgb = dr.select(x <= 0.0031308, 12.92 * x, 1.055 * dr.power(x, 1 / 2.4) - 0.055)
+            out.append(np.array(mi.TensorXu8(srgb * 255 + 0.5)))
+        return tuple(out)  # type: ignore[return-value]
+
     def render_aov(self, view: int, spp: int = 4, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """Per-pixel mean world position (H, W, 3) and shape index (H, W) of the ideal view."""
-        img = np.array(self.mi.render(self.scene, sensor=view, integrator=self.aov, spp=spp, seed=seed))
-        return img[..., 0:3], img[..., 3]
+        """Per-pixel mean world position (H, W, 3) of the ideal view, and what the pixel shows, coded as in
+        first_hits (0 tissue, i + 1 tool i, -1 nothing; -2 where its samples saw different shapes)."""
+        import drjit as dr
+
+        mi = self.mi
+        img = np.array(mi.render(self.scene, sensor=view, integrator=self.aov, spp=spp, seed=seed))
+        # the AOV holds each shape's registry id (0 on a miss), averaged over the pixel's samples
+        raw = img[..., 3]
+        codes = np.full(raw.shape, -2, np.int64)
+        codes[raw == 0] = -1
+        for code, ptr in enumerate([self._tissue_ptr, *self._tool_ptrs]):
+            codes[raw == float(dr.reinterpret_array(mi.UInt32, ptr)[0])] = code
+        return img[..., 0:3], codes
 
     def camera_rays(self, view: int, pixels_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rays of the rendered sensor through ideal-view pixel positions given in OpenCV convention."""

@@ -1,0 +1,145 @@
+"""The ground truth against the renderer itself: the written calibration is the one the images obey.
+
+GT is computed from the simulation; here Mitsuba is asked independently where things are:
+its own camera rays through the pixel our calibration gives, and its AOV (position, shape index).
+Mitsuba puts pixel i's centre at i + 0.5 and OpenCV at i; a half-pixel slip fails these tests.
+"""
+
+import cv2 as cv
+import numpy as np
+import pytest
+
+from synthsurg.render.renderer import MitsubaRenderer
+from synthsurg.spec import TruthSpec
+from synthsurg.surgt.rectify import stereo_rectify
+from synthsurg.truth.keypoints import MaterialPoint, positions, to_rectified
+from synthsurg.truth.labels import label_frame
+from synthsurg.world.rig import ideal_view
+from synthsurg.world.timeline import build_world
+from tests.conftest import tiny_spec
+
+
+def setup(spec, seed=3, video=0):
+    world = build_world(spec, seed, video)
+    rig = world.rig
+    views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
+                  ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    return world, views, rect, MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+
+
+def ideal_pixel(rect, view, r_rect_to_cam, uv_rect, k_render):
+    """Rectified pixel -> the ideal (rendered) view's pixel, through the rectified ray."""
+    p = rect.p1 if view == 0 else rect.p2
+    ray = np.linalg.solve(p[:, :3], np.array([uv_rect[0], uv_rect[1], 1.0]))  # direction in the rectified frame
+    d = r_rect_to_cam @ ray
+    h = k_render @ (d / d[2])
+    return h[:2]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return setup(tiny_spec(tools={"count": 0}))
+
+
+def test_mitsuba_rays_through_our_pixels_hit_the_point(scene):
+    world, views, rect, renderer = scene
+    rng = np.random.default_rng(0)
+    n = world.tissue.grid
+    mid = [(i * n + j) for i in range(n // 3, 2 * n // 3, 3) for j in range(n // 3, 2 * n // 3, 3)]
+    faces = np.flatnonzero(np.isin(world.tissue.faces[:, 0], mid))[:60]
+    points = [MaterialPoint(int(f), tuple(rng.dirichlet([1, 1, 1]))) for f in faces]
+    for frame in (0, 17):
+        state = world.state(frame)
+        renderer.update(state)
+        x = positions(points, world.tissue.faces, state.tissue_mm)
+        _, uv_l, uv_r, _ = to_rectified(x, state.world_from_left, rect)
+        worst = 0.0
+        for view, uvs, r_rect, pose in ((0, uv_l, rect.r1, state.world_from_left),
+                                        (1, uv_r, rect.r2, state.world_from_right)):
+            px = np.array([ideal_pixel(rect, view, r_rect.T, uv, views[view].k_render) for uv in uvs])
+            o, d = renderer.camera_rays(view, px)
+            t, what = renderer.first_hits(o, d)
+            hit = o + t[:, None] * d / np.linalg.norm(d, axis=1, keepdims=True)
+            ok = what == 0
+            assert ok.mean() > 0.9
+            _, hl, hr, _ = to_rectified(hit[ok], state.world_from_left, rect)
+            worst = max(worst, np.abs((hl if view == 0 else hr) - uvs[ok]).max())
+        assert worst < 0.05  # rectified pixels
+
+
+def test_raw_frame_remap_points_at_the_projection(scene):
+    """Raw pixel = cv.projectPoints with the written M, D; the raw image samples the ideal render there."""
+    world, views, rect, renderer = scene
+    state = world.state(5)
+    renderer.update(state)
+    rig = world.rig
+    n = world.tissue.grid
+    x = state.tissue_mm[[(n // 2) * n + n // 2 + k for k in range(-6, 7, 3)]]
+    left_from_world = np.linalg.inv(state.world_from_left)
+    raw, _ = cv.projectPoints((x @ left_from_world[:3, :3].T + left_from_world[:3, 3]), np.zeros(3), np.zeros(3),
+                              rig.k_left, rig.d_left)
+    raw = raw.reshape(-1, 2)
+    mx, my = views[0].map_x, views[0].map_y
+    ideal = np.stack([cv.remap(mx, raw[:, :1].astype(np.float32), raw[:, 1:].astype(np.float32), cv.INTER_LINEAR),
+                      cv.remap(my, raw[:, :1].astype(np.float32), raw[:, 1:].astype(np.float32), cv.INTER_LINEAR)],
+                     -1).reshape(-1, 2)
+    o, d = renderer.camera_rays(0, ideal)
+    t, what = renderer.first_hits(o, d)
+    hit = o + t[:, None] * d / np.linalg.norm(d, axis=1, keepdims=True)
+    back, _ = cv.projectPoints((hit @ left_from_world[:3, :3].T + left_from_world[:3, 3]), np.zeros(3), np.zeros(3),
+                               rig.k_left, rig.d_left)
+    assert np.all(what == 0) and np.abs(back.reshape(-1, 2) - raw).max() < 0.05  # raw pixels
+
+
+def test_aov_positions_project_to_pixel_centres(scene):
+    world, views, rect, renderer = scene
+    state = world.state(0)
+    renderer.update(state)
+    pos, shape = renderer.render_aov(0, spp=16)
+    h, w = shape.shape
+    jj, ii = np.meshgrid(np.arange(w), np.arange(h))
+    ok = shape.ravel() == 0
+    p = pos.reshape(-1, 3)[ok]
+    cam = np.linalg.inv(state.world_from_left)
+    xc = p @ cam[:3, :3].T + cam[:3, 3]
+    k = views[0].k_render
+    u = k[0, 0] * xc[:, 0] / xc[:, 2] + k[0, 2]
+    v = k[1, 1] * xc[:, 1] / xc[:, 2] + k[1, 2]
+    du, dv = u - jj.ravel()[ok], v - ii.ravel()[ok]
+    assert ok.mean() > 0.5
+    assert abs(du.mean()) < 0.02 and abs(dv.mean()) < 0.02  # a convention slip would show as 0.5
+    assert np.abs(du).max() < 0.6 and np.abs(dv).max() < 0.6  # each mean position lies in its own pixel
+
+
+def test_tool_covering_the_keypoint_pixel_means_not_visible():
+    spec = tiny_spec(tools={"count": 1, "kind": "probe", "shaft_radius_mm": 6.0, "pass_s": [0.96, 0.96],
+                            "height_mm": [2.0, 2.0], "touch_fraction": 0.0},
+                     video={"n_frames": 24}, camera={"path": "static"})
+    world, views, rect, renderer = setup(spec, seed=5)
+    truth = TruthSpec()
+    state = world.state(0)
+    renderer.update(state)
+    n = world.tissue.grid
+    # a point near where the camera looks, which the probe passes over
+    centre = np.argmin(np.linalg.norm(state.tissue_mm[world.tissue.faces[:, 0]] - world.target_mm, axis=1))
+    points = [MaterialPoint(int(centre), (1 / 3, 1 / 3, 1 / 3))]
+    covered_seen = clear_seen = 0
+    previous = None
+    for f in range(world.n_frames):
+        state = world.state(f)
+        renderer.update(state)
+        previous = label_frame(state, points, world.tissue.faces, rect, world.rig.width_px, world.rig.height_px,
+                               truth, renderer.first_hits, previous)
+        kp = previous[0]
+        for view, uv, r_rect in ((0, kp.uv_left, rect.r1), (1, kp.uv_right, rect.r2)):
+            px = ideal_pixel(rect, view, r_rect.T, uv, views[view].k_render)
+            j, i = int(round(px[0])), int(round(px[1]))
+            _, shape = renderer.render_aov(view, spp=4, seed=f)
+            patch = shape[max(i - 1, 0):i + 2, max(j - 1, 0):j + 2]
+            if np.all(patch >= 1):  # coded as in first_hits: 0 tissue, 1 the tool
+                covered_seen += 1
+                assert not kp.visible and "occluded_tool" in kp.reasons
+            elif np.all(patch == 0) and view == 0:
+                clear_seen += 1
+    assert covered_seen >= 2 and clear_seen >= 2  # the pass really covered and uncovered the point

@@ -1,0 +1,40 @@
+"""Scene spec validation: one clear error naming the key."""
+
+from pathlib import Path
+
+import pytest
+
+from synthsurg.errors import InputError
+from synthsurg.spec import SCENES_DIR, load_preset, spec_from_dict, spec_to_dict
+
+
+@pytest.mark.parametrize("raw, needle", [
+    ({"video": {"widht_px": 100}}, "unknown key video.widht_px"),
+    ({"colour": 1}, "unknown key colour"),
+    ({"video": {"width_px": 161}}, "must be even"),
+    ({"video": {"fps_hz": -1}}, "video.fps_hz = -1 is out of range"),
+    ({"video": {"n_frames": 2.5}}, "video.n_frames = 2.5 is not a valid int"),
+    ({"rig": {"baseline_mm": [6, 4]}}, "rig.baseline_mm = [6, 4]: low > high"),
+    ({"rig": {"baseline_mm": [1, 2, 3]}}, "rig.baseline_mm"),
+    ({"camera": {"path": "drone"}}, "camera.path must be one of static, robotic, handheld"),
+    ({"motion": {"rigid": "yes"}}, "motion.rigid = 'yes' is not a valid bool"),
+    ({"tools": 3}, "tools must be a mapping"),
+])
+def test_bad_specs(raw, needle):
+    with pytest.raises(InputError) as e:
+        spec_from_dict(raw, "p.yaml")
+    assert needle in str(e.value) and str(e.value).startswith("p.yaml: ")
+
+
+def test_presets_load_and_round_trip():
+    for path in sorted(SCENES_DIR.glob("*.yaml")):
+        spec = load_preset(str(path))
+        assert spec_from_dict(spec_to_dict(spec)) == spec
+    assert load_preset("default", {"video.width_px": 160}).video.width_px == 160
+
+
+def test_bad_preset_file(tmp_path: Path):
+    p = tmp_path / "x.yaml"
+    p.write_text("video: [1, 2\n")
+    with pytest.raises(InputError, match="garbled YAML"):
+        load_preset(str(p))

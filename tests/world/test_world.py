@@ -1,0 +1,63 @@
+"""World pieces with answers derived by hand."""
+
+import cv2 as cv
+import numpy as np
+import pytest
+
+from synthsurg.spec import MotionSpec, RigSpec, VideoSpec
+from synthsurg.world.camera_path import look_at
+from synthsurg.world.deform import DeformParams, deform
+from synthsurg.world.rig import ideal_view, make_rig
+from synthsurg.world.tissue import grid_faces, vertex_normals
+
+
+def params(**kw):
+    base = dict(breathing_hz=0.25, breathing_mm=3.0, breathing_phase=0.0, heartbeat_hz=1.0, heartbeat_mm=0.0,
+                heartbeat_phase=0.0, heart_centre_mm=(0.0, 0.0), heart_radius_mm=10.0, push_radius_mm=5.0, rigid=False)
+    base.update(kw)
+    return DeformParams(**base)
+
+
+def test_breathing_peaks_a_quarter_period_in_and_push_dents():
+    rest = np.array([[0.0, 0.0, 1.0], [10.0, 0.0, 2.0]])
+    up = deform(rest, 1.0, params())  # sin(2 pi 0.25 1) = 1
+    assert up[0, 2] == pytest.approx(4.0) and up[1, 2] == pytest.approx(5.0)
+    assert deform(rest, 2.0, params())[:, 2] == pytest.approx([1.0, 2.0])  # half a period: back at rest
+    pushed = deform(rest, 0.0, params(breathing_mm=0.0), contacts=[(0.0, 0.0, 2.0)])
+    assert pushed[0, 2] == pytest.approx(-1.0)  # full depth under the tip
+    assert pushed[1, 2] == pytest.approx(2.0 - 2.0 * np.exp(-100 / 50))  # Gaussian falloff, sigma 5 mm
+    assert np.array_equal(deform(rest, 1.0, params(rigid=True)), rest)
+
+
+def test_grid_normals_point_up():
+    n = 4
+    x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    v = np.stack([x.ravel(), y.ravel(), np.zeros(n * n)], 1)
+    assert np.allclose(vertex_normals(v, grid_faces(n)), [0, 0, 1])
+
+
+def test_look_at_puts_the_target_on_the_optical_axis():
+    pose = look_at(np.array([10.0, 5.0, 60.0]), np.array([0.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    cam = np.linalg.inv(pose)
+    p = cam[:3, :3] @ np.zeros(3) + cam[:3, 3]
+    assert p[:2] == pytest.approx([0, 0], abs=1e-12) and p[2] == pytest.approx(np.linalg.norm([10, 5, 60]))
+    assert np.allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3)) and np.linalg.det(pose[:3, :3]) == pytest.approx(1)
+
+
+def test_rectified_rig_and_distorted_rig():
+    video = VideoSpec(width_px=160, height_px=128)
+    rig = make_rig(RigSpec(rectified=True, baseline_mm=(5.0, 5.0), hfov_deg=(90.0, 90.0)), video,
+                   np.random.default_rng(0))
+    assert rig.k_left[0, 0] == pytest.approx(80.0)  # W / 2 / tan(45 deg)
+    assert rig.t_mm.tolist() == [-5.0, 0.0, 0.0] and not rig.is_distorted
+    d = make_rig(RigSpec(), video, np.random.default_rng(0))
+    assert 4.0 <= np.linalg.norm(d.t_mm) <= 6.0 * 1.001 and d.is_distorted
+    view = ideal_view(d.k_left, d.d_left, 160, 128)
+    # each raw pixel samples the ideal pixel of its own ray: distorting that ray lands back on the pixel
+    jj, ii = np.meshgrid(np.arange(0, 160, 7.0), np.arange(0, 128, 7.0))
+    ideal = np.stack([view.map_x[ii.astype(int), jj.astype(int)], view.map_y[ii.astype(int), jj.astype(int)]], -1)
+    rays = np.column_stack([(ideal.reshape(-1, 2) - view.k_render[:2, 2]) / view.k_render[0, 0],
+                            np.ones(ideal.size // 2)])
+    back, _ = cv.projectPoints(rays, np.zeros(3), np.zeros(3), d.k_left, d.d_left)
+    assert np.abs(back.reshape(-1, 2) - np.stack([jj.ravel(), ii.ravel()], 1)).max() < 1e-3
+    assert view.map_x.min() >= 0 and view.map_x.max() <= 159  # every raw pixel's ray was rendered
