@@ -61,7 +61,10 @@ class MitsubaRenderer:
         }))
         for i in range(len(world.tool_meshes)):
             m = self._meshes[tool_key(i)]
-            m.set_bsdf(mi.load_dict({"type": "roughconductor", "material": "Cr", "alpha": 0.18}))
+            # dark brushed metal: rough enough that the scope light alone shows its shape; dark, since it
+            # comes 3-10x closer to the light than the tissue
+            m.set_bsdf(mi.load_dict({"type": "principled", "base_color": {"type": "rgb", "value": [0.10, 0.10, 0.11]},
+                                     "metallic": 0.7, "roughness": 0.35, "specular": 0.5}))
             scene[tool_key(i)] = m
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
