@@ -45,6 +45,38 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 3 if any(r.tracker_errors for r in results) else 0
 
 
+def cmd_stats(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from synthsurg.surgt.format import read_config
+    from synthsurg.surgt.stats import stats_table, subset_stats
+
+    config = read_config(_config_path(args.path))
+    out = {}
+    for subset in config.subsets:
+        if subset.videos and (args.subset is None or subset.name == args.subset):
+            per_case = subset_stats(subset, config.is_to_rectify)
+            print(stats_table(subset.name, per_case))
+            out[subset.name] = {c: dataclasses.asdict(s) for c, s in per_case.items()}
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+def cmd_preview(args: argparse.Namespace) -> int:
+    from synthsurg.surgt.format import read_config
+    from synthsurg.surgt.preview import animated, contact_sheet
+
+    config = read_config(_config_path(args.path))
+    for subset in config.subsets:
+        for v in subset.videos:
+            out = (args.out / subset.name / v.case / v.video) if args.out else v.path
+            out.mkdir(parents=True, exist_ok=True)
+            print(contact_sheet(v.path, out / "preview_sheet.png"))
+            print(animated(v.path, out / "preview.gif"))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="synthsurg", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -56,6 +88,17 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--json", type=Path, help="write the scores as JSON here")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
+
+    st = sub.add_parser("stats", help="the SurgT paper's case-description table for a dataset")
+    st.add_argument("path", type=Path, help="dataset folder or its config.yaml")
+    st.add_argument("--subset", choices=("validation", "test"))
+    st.add_argument("--json", type=Path, help="write the numbers as JSON here")
+    st.set_defaults(func=cmd_stats)
+
+    pv = sub.add_parser("preview", help="contact sheet PNG and animated GIF per video, with the GT boxes")
+    pv.add_argument("path", type=Path, help="dataset folder or its config.yaml")
+    pv.add_argument("--out", type=Path, help="write here (default: into each video folder)")
+    pv.set_defaults(func=cmd_preview)
 
     from synthsurg.generate_cli import add_generate_parser
     add_generate_parser(sub)

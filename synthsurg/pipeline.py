@@ -1,7 +1,7 @@
 """Wires the stages for one dataset: spec -> world -> renderer -> truth -> writers. No maths here.
 
 Output layout (SurgT, as the benchmarking tool reads it):
-  OUT/config.yaml  OUT/spec.yaml (the spec used)  OUT/manifest.json (arguments, versions, sha256)
+  OUT/config.yaml  OUT/spec.yaml (the spec used, per case)  OUT/manifest.json (arguments, versions, sha256)
   OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv}
 A video is rendered into OUT/test/case_C/.V.partial/ and renamed when complete, so a rerun skips
 finished videos and redoes unfinished ones.
@@ -25,7 +25,7 @@ from synthsurg import __version__
 from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text, sha256_of
 from synthsurg.rng import child_rng
-from synthsurg.spec import SceneSpec, load_preset, spec_to_dict
+from synthsurg.spec import Plan, SceneSpec, load_plan, spec_to_dict
 from synthsurg.surgt import metrics
 from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_yaml, info_to_yaml, read_gt, \
     read_info, write_calibration
@@ -44,6 +44,7 @@ EXACT_HEADER = ("frame,visible,difficult,reasons,u_left_px,v_left_px,u_right_px,
 @dataclass(frozen=True)
 class Job:
     index: int
+    case_index: int
     case: str
     video: str
 
@@ -52,7 +53,7 @@ class Job:
 
 
 def jobs(n: int, per_case: int) -> list[Job]:
-    return [Job(i, f"case_{i // per_case + 1}", str(i % per_case + 1)) for i in range(n)]
+    return [Job(i, i // per_case, f"case_{i // per_case + 1}", str(i % per_case + 1)) for i in range(n)]
 
 
 def exact_csv(frames: list[KeypointFrame], k: int, point) -> str:
@@ -69,7 +70,7 @@ def exact_csv(frames: list[KeypointFrame], k: int, point) -> str:
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
                  on_frame: Callable[[], None] = lambda: None) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
-    from synthsurg.render.optics import distort
+    from synthsurg.render.optics import apply_effects, distort, interlace, next_exposure, vignette_gain
     from synthsurg.render.renderer import MitsubaRenderer
 
     world = build_world(spec, seed, job.index)
@@ -92,19 +93,34 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
     truth: list[list[KeypointFrame]] = [[] for _ in points]
     previous = None
+    optics = spec.optics
+    vignette = vignette_gain(rig.width_px, rig.height_px, optics.vignetting) if optics.vignetting else None
+    smoke_seed = int(child_rng(seed, "video", job.index, "smoke").integers(2 ** 31))
+    last_raw: list[np.ndarray | None] = [None]  # the previous frame, for interlacing
 
-    def raw_stereo(pair: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        return stack_stereo(*(distort(img, view) for img, view in zip(pair, views)), v.stack)
+    def raw_stereo(item: tuple[int, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Runs on the encoder thread, in frame order."""
+        f, pair = item
+        noise = child_rng(seed, "video", job.index, "noise", f)
+        views_raw = [distort(apply_effects(img, optics, world.time_s(f), smoke_seed, noise, vignette), view)
+                     for img, view in zip(pair, views)]
+        frame = stack_stereo(*views_raw, v.stack)
+        if optics.interlace:
+            frame, last_raw[0] = interlace(frame, last_raw[0]), frame
+        return frame
 
     writer = StereoVideoWriter(tmp / "video.mp4", (1 if v.stack == "vertical" else 2) * rig.width_px,
                                (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf,
                                preset=v.x264_preset, channels="rgb")
+    exposure = spec.light.exposure
     with BackgroundWriter(writer, raw_stereo) as background:
         for f in range(v.n_frames):
             if f:
                 state = world.state(f)
                 renderer.update(state)
-            background.put(renderer.render_srgb8(f, spec.light.exposure))
+            pair = renderer.render_srgb8(f, exposure)
+            background.put((f, pair))
+            exposure = next_exposure(exposure, pair[0], optics)
             previous = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
                                    renderer.first_hits, previous)
             for k, kf in enumerate(previous):
@@ -121,7 +137,7 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     tmp.rename(final)
 
 
-def write_dataset_files(out: Path, spec: SceneSpec, all_jobs: list[Job], run: dict) -> None:
+def write_dataset_files(out: Path, plan: Plan, seed: int, all_jobs: list[Job], run: dict) -> None:
     """config.yaml (anchors and the EAO window from the GT files) and manifest.json, written last."""
     anchor_map: dict = {}
     files: dict = {}
@@ -132,7 +148,8 @@ def write_dataset_files(out: Path, spec: SceneSpec, all_jobs: list[Job], run: di
         kp_anchors = []
         for name in info.name_ground_truth:
             gt = read_gt(folder / name)
-            a = anchors(gt, info.width_px, info.height_px, spec.truth.anchor_spacing_frames)
+            spacing = plan.spec_for_case(seed, job.case_index).truth.anchor_spacing_frames
+            a = anchors(gt, info.width_px, info.height_px, spacing)
             lengths += subsequence_lengths(gt, a)
             kp_anchors.append(a)
         anchor_map.setdefault(job.case, {})[job.video] = kp_anchors
@@ -154,7 +171,8 @@ def write_dataset_files(out: Path, spec: SceneSpec, all_jobs: list[Job], run: di
     manifest = {"synthsurg": __version__, "python": platform.python_version(), "packages": packages,
                 "run": run, "eao_window": [n_min, n_max],
                 "videos": [{"index": j.index, "case": j.case, "video": j.video,
-                            "seed": f"SeedSequence([{run['seed']}, crc32('video'), {j.index}, crc32(part)])"}
+                            "preset": plan.spec_for_case(seed, j.case_index).name,
+                            "seed": f"SeedSequence([{seed}, crc32('video'), {j.index}, crc32(part)])"}
                            for j in all_jobs],
                 "files": hashes}
     atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
@@ -184,7 +202,7 @@ def parse_resolution(text: str) -> tuple[int, int]:
     return w, h
 
 
-def spec_from_args(args: argparse.Namespace) -> SceneSpec:
+def plan_from_args(args: argparse.Namespace) -> Plan:
     overrides = {}
     if args.frames is not None:
         overrides["video.n_frames"] = args.frames
@@ -194,33 +212,38 @@ def spec_from_args(args: argparse.Namespace) -> SceneSpec:
         overrides["video.spp"] = args.spp
     if args.resolution is not None:
         overrides["video.width_px"], overrides["video.height_px"] = parse_resolution(args.resolution)
-    return load_preset(args.preset, overrides)
+    return load_plan(args.preset, overrides)
 
 
-def generate(spec: SceneSpec, out: Path, n: int, seed: int, n_keypoints: int = 1, per_case: int = 4,
+def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: int = 1, per_case: int = 4,
              variant: str = "auto", overwrite: bool = False, progress: bool = True) -> list[Job]:
+    """Render n videos (per_case to a case) into out, resuming a run made with the same arguments."""
     from tqdm import tqdm
 
+    if isinstance(plan, SceneSpec):
+        plan = Plan(plan.name, (plan,))
     for name, value in (("--n", n), ("--keypoints", n_keypoints), ("--videos-per-case", per_case)):
         if value < 1:
             raise InputError(f"{name} must be at least 1, got {value}")
-    run = {"seed": seed, "n": n, "keypoints": n_keypoints, "videos_per_case": per_case, "spec": spec_to_dict(spec)}
-    prepare_output(out, run, overwrite)
-    atomic_write_text(out / "spec.yaml", dump_yaml(spec_to_dict(spec)))
     all_jobs = jobs(n, per_case)
+    specs = {j.case: plan.spec_for_case(seed, j.case_index) for j in all_jobs}
+    used = {case: spec_to_dict(s) for case, s in specs.items()}
+    run = {"seed": seed, "n": n, "keypoints": n_keypoints, "videos_per_case": per_case, "preset": plan.name,
+           "specs": used}
+    prepare_output(out, run, overwrite)
+    atomic_write_text(out / "spec.yaml", dump_yaml(used))
     todo = [j for j in all_jobs if not j.folder(out).is_dir()]
-    with tqdm(total=len(todo) * spec.video.n_frames, unit="frame", disable=not progress, file=sys.stderr,
-              desc=f"{len(todo)} of {n} videos") as bar:
+    with tqdm(total=sum(specs[j.case].video.n_frames for j in todo), unit="frame", disable=not progress,
+              file=sys.stderr, desc=f"{len(todo)} of {n} videos") as bar:
         for job in todo:
-            bar.set_postfix_str(f"{job.case}/{job.video}")
-            render_video(spec, seed, job, out, n_keypoints, variant, on_frame=bar.update)
-    write_dataset_files(out, spec, all_jobs, run)
+            bar.set_postfix_str(f"{job.case}/{job.video} {specs[job.case].name}")
+            render_video(specs[job.case], seed, job, out, n_keypoints, variant, on_frame=bar.update)
+    write_dataset_files(out, plan, seed, all_jobs, run)
     return all_jobs
 
 
 def generate_from_args(args: argparse.Namespace) -> int:
-    spec = spec_from_args(args)
-    generate(spec, args.out, args.n, args.seed, args.keypoints, args.videos_per_case, args.variant, args.overwrite,
+    generate(plan_from_args(args), args.out, args.n, args.seed, args.keypoints, args.videos_per_case, args.variant, args.overwrite,
              progress=not args.quiet)
     print(f"wrote {args.n} videos to {args.out} (evaluate: python -m synthsurg evaluate {args.out})")
     return 0

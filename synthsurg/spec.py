@@ -107,6 +107,19 @@ class LightSpec:
 
 
 @dataclass(frozen=True)
+class OpticsSpec:
+    """Endoscope image formation after the render; every effect is off at its zero value."""
+
+    vignetting: float = _f(0.0, 0, 1, "darkening at the image corners (0: none, 1: black corners)")
+    noise_levels: float = _f(0.0, 0, 50, "sensor noise std at mid grey, in 8-bit levels (shot + read noise)")
+    auto_exposure: bool = _f(False, doc="exposure follows the image brightness, as an endoscope camera's AE")
+    exposure_target: float = _f(0.35, 0.01, 1, "AE: mean sRGB brightness it steers to")
+    exposure_speed: float = _f(0.3, 0, 1, "AE: share of the error corrected per frame")
+    smoke: float = _f(0.0, 0, 1, "density of a drifting haze (electrocautery smoke)")
+    interlace: bool = _f(False, doc="odd rows from the previous frame, as an interlaced camera shows motion")
+
+
+@dataclass(frozen=True)
 class TruthSpec:
     sphere_radius_mm: float = _f(2.5, 0.1, 50, "SurgT's labelling sphere")
     anchor_spacing_frames: int = _f(50, 1, 100000)
@@ -126,6 +139,7 @@ class SceneSpec:
     tools: ToolsSpec = field(default_factory=ToolsSpec)
     camera: CameraSpec = field(default_factory=CameraSpec)
     light: LightSpec = field(default_factory=LightSpec)
+    optics: OpticsSpec = field(default_factory=OpticsSpec)
     truth: TruthSpec = field(default_factory=TruthSpec)
 
 
@@ -230,6 +244,61 @@ def load_preset(name_or_path: str, overrides: dict[str, Any] | None = None) -> S
             node = node.setdefault(p, {})
         node[leaf] = value
     return spec_from_dict(raw, str(path))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What each case of a dataset is rendered with: one spec, or a mix of presets drawn per case."""
+
+    name: str
+    choices: tuple[SceneSpec, ...]
+
+    def spec_for_case(self, seed: int, case_index: int) -> SceneSpec:
+        if len(self.choices) == 1:
+            return self.choices[0]
+        from synthsurg.rng import child_rng
+
+        return self.choices[int(child_rng(seed, "case", case_index, "preset").integers(len(self.choices)))]
+
+
+def _flatten(raw: dict, prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for k, v in raw.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def load_plan(name_or_path: str, overrides: dict[str, Any] | None = None) -> Plan:
+    """A preset, or a mix preset: `mix: [names]`, optional `max_width_px` (each preset is scaled down
+    from its native resolution to at most this width), and spec keys applied to every preset."""
+    path = preset_path(name_or_path)
+    if not path.is_file():
+        load_preset(name_or_path)  # raises the not-found error
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise InputError(f"{path}: garbled YAML") from e
+    if not isinstance(raw, dict) or "mix" not in raw:
+        return Plan(path.stem, (load_preset(name_or_path, overrides),))
+    names = raw.pop("mix")
+    max_w = raw.pop("max_width_px", None)
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise InputError(f"{path}: mix must be a list of preset names")
+    shared = _flatten(raw)
+    choices = []
+    for name in names:
+        native = load_preset(name, shared)
+        extra = dict(shared)
+        if max_w is not None and native.video.width_px > max_w:
+            scale = max_w / native.video.width_px
+            extra["video.width_px"] = int(round(native.video.width_px * scale / 2)) * 2
+            extra["video.height_px"] = int(round(native.video.height_px * scale / 2)) * 2
+        extra.update(overrides or {})
+        choices.append(load_preset(name, extra))
+    return Plan(path.stem, tuple(choices))
 
 
 def spec_to_dict(spec: SceneSpec) -> dict:

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from synthsurg.errors import InputError
-from synthsurg.spec import SCENES_DIR, load_preset, spec_from_dict, spec_to_dict
+from synthsurg.spec import SCENES_DIR, load_plan, load_preset, spec_from_dict, spec_to_dict
 
 
 @pytest.mark.parametrize("raw, needle", [
@@ -28,9 +28,20 @@ def test_bad_specs(raw, needle):
 
 def test_presets_load_and_round_trip():
     for path in sorted(SCENES_DIR.glob("*.yaml")):
-        spec = load_preset(str(path))
-        assert spec_from_dict(spec_to_dict(spec)) == spec
+        for spec in load_plan(str(path)).choices:
+            assert spec_from_dict(spec_to_dict(spec)) == spec
     assert load_preset("default", {"video.width_px": 160}).video.width_px == 160
+
+
+def test_mixed_scales_presets_down_and_draws_per_case():
+    plan = load_plan("mixed")
+    sizes = {s.name: (s.video.width_px, s.video.height_px, s.video.n_frames) for s in plan.choices}
+    assert sizes["rigid-cadaver"] == (480, 384, 200)  # 1280x1024 x 0.375
+    assert sizes["handheld-abdomen"] == (480, 192, 200)  # 720x288 x 2/3
+    assert sizes["beating-heart"] == (360, 288, 200)  # narrower than 480: native
+    drawn = [plan.spec_for_case(0, c).name for c in range(40)]
+    assert len(set(drawn)) == 5 and drawn == [plan.spec_for_case(0, c).name for c in range(40)]
+    assert load_plan("mixed", {"video.width_px": 96, "video.height_px": 64}).choices[0].video.width_px == 96
 
 
 def test_bad_preset_file(tmp_path: Path):

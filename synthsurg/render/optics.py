@@ -1,11 +1,16 @@
-"""Endoscope image formation after the render: lens distortion, a remap of the ideal render into the
-raw view (the tone mapping to 8-bit sRGB runs in the renderer)."""
+"""Endoscope image formation after the render, on 8-bit sRGB views: vignetting, smoke, sensor noise,
+interlacing, and lens distortion (a remap of the ideal render into the raw view). Auto-exposure
+steers the exposure the renderer tone-maps with, from the last frame's brightness.
+
+Pure functions of (image, parameters, frame-seeded generator): the same seed gives the same frames.
+"""
 
 from __future__ import annotations
 
 import cv2 as cv
 import numpy as np
 
+from synthsurg.spec import OpticsSpec
 from synthsurg.world.rig import IdealView
 
 
@@ -14,3 +19,60 @@ def distort(ideal: np.ndarray, view: IdealView) -> np.ndarray:
     if view.map_x is None:
         return ideal
     return cv.remap(ideal, view.map_x, view.map_y, cv.INTER_LINEAR, borderMode=cv.BORDER_REPLICATE)
+
+
+def vignette_gain(width_px: int, height_px: int, strength: float) -> np.ndarray:
+    """(H, W, 1) gain: 1 at the centre, 1 - strength at the corners, cos^4-like in between."""
+    jj, ii = np.meshgrid(np.linspace(-1, 1, width_px), np.linspace(-1, 1, height_px))
+    r2 = (jj ** 2 + ii ** 2) / 2  # 0 at the centre, 1 at the corners
+    return (1 - strength * r2 ** 1.5).astype(np.float32)[..., None]
+
+
+def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
+    """(H, W, 1) haze density in [0, 1]: smooth blobs drifting and swirling over time."""
+    out = np.zeros((height_px, width_px), np.float32)
+    jj, ii = np.meshgrid(np.arange(width_px, dtype=np.float32) / width_px, np.arange(height_px, dtype=np.float32) / height_px)
+    for _ in range(6):
+        cx, cy, vx, vy = seed_rng.uniform(0, 1, 2).tolist() + seed_rng.uniform(-0.08, 0.08, 2).tolist()
+        rad = seed_rng.uniform(0.15, 0.4)
+        x = (cx + vx * t_s) % 1.4 - 0.2
+        y = (cy + vy * t_s) % 1.4 - 0.2
+        out += np.exp(-((jj - x) ** 2 + (ii - y) ** 2) / (2 * rad ** 2))
+    return np.clip(out / 2, 0, 1)[..., None]
+
+
+def apply_effects(img: np.ndarray, spec: OpticsSpec, t_s: float, smoke_rng_seed: int,
+                  noise_rng: np.random.Generator, vignette: np.ndarray | None) -> np.ndarray:
+    """One 8-bit view -> the endoscope's 8-bit view (before the lens remap)."""
+    if not (spec.vignetting or spec.smoke or spec.noise_levels):
+        return img
+    x = img.astype(np.float32)
+    if vignette is not None:
+        x *= vignette
+    if spec.smoke:
+        haze = spec.smoke * smoke_layer(img.shape[1], img.shape[0], t_s, np.random.default_rng(smoke_rng_seed))
+        x = x * (1 - haze) + 200.0 * haze  # bright grey, scattering the scope light
+    if spec.noise_levels:
+        # shot noise grows with the signal, read noise does not; std = noise_levels at mid grey (128)
+        std = spec.noise_levels * np.sqrt(0.09 + 0.91 * np.maximum(x, 0) / 128)
+        x += std * noise_rng.standard_normal(x.shape, dtype=np.float32)
+    return np.clip(x + 0.5, 0, 255).astype(np.uint8)
+
+
+def interlace(current: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """Even rows of this frame, odd rows of the previous one (the first frame is left as it is)."""
+    if previous is None:
+        return current
+    out = current.copy()
+    out[1::2] = previous[1::2]
+    return out
+
+
+def next_exposure(exposure: float, img_srgb8: np.ndarray, spec: OpticsSpec) -> float:
+    """Auto-exposure: move the exposure towards the one that would give the target mean brightness."""
+    if not spec.auto_exposure:
+        return exposure
+    mean = max(float(img_srgb8.mean()) / 255, 1e-3)
+    # sRGB ~ linear^(1/2.2): a brightness ratio r needs an exposure ratio r^2.2
+    wanted = exposure * (spec.exposure_target / mean) ** 2.2
+    return float(np.clip(exposure * (wanted / exposure) ** spec.exposure_speed, 0.05, 50))

@@ -1,0 +1,41 @@
+"""Image-formation effects with answers derived by hand."""
+
+import numpy as np
+import pytest
+
+from synthsurg.render.optics import apply_effects, interlace, next_exposure, smoke_layer, vignette_gain
+from synthsurg.spec import OpticsSpec
+
+
+def test_vignette_is_one_at_the_centre_and_one_minus_strength_at_corners():
+    g = vignette_gain(101, 81, 0.4)[..., 0]
+    assert g[40, 50] == pytest.approx(1.0) and g[0, 0] == pytest.approx(0.6) and g[80, 100] == pytest.approx(0.6)
+
+
+def test_interlace_takes_odd_rows_from_the_previous_frame():
+    a, b = np.zeros((4, 3, 3), np.uint8), np.full((4, 3, 3), 9, np.uint8)
+    out = interlace(a, b)
+    assert (out[0::2] == 0).all() and (out[1::2] == 9).all() and interlace(a, None) is a
+
+
+def test_auto_exposure_steps_towards_target():
+    spec = OpticsSpec(auto_exposure=True, exposure_target=0.4, exposure_speed=1.0)
+    img = np.full((8, 8, 3), int(0.2 * 255), np.uint8)
+    # brightness 0.2 of target 0.4: sRGB ~ linear^(1/2.2), so exposure x 2^2.2
+    assert next_exposure(1.0, img, spec) == pytest.approx((0.4 / (51 / 255)) ** 2.2)
+    half = OpticsSpec(auto_exposure=True, exposure_target=0.4, exposure_speed=0.5)
+    assert next_exposure(1.0, img, half) == pytest.approx((0.4 / (51 / 255)) ** 1.1)
+    assert next_exposure(1.0, img, OpticsSpec()) == 1.0  # off
+
+
+def test_noise_std_at_mid_grey_and_effects_off_is_identity():
+    img = np.full((200, 200, 3), 128, np.uint8)
+    out = apply_effects(img, OpticsSpec(noise_levels=4.0), 0.0, 0, np.random.default_rng(0), None)
+    assert out.astype(float).mean() == pytest.approx(128, abs=0.1) and out.astype(float).std() == pytest.approx(4, rel=0.03)
+    assert apply_effects(img, OpticsSpec(), 0.0, 0, np.random.default_rng(0), None) is img
+
+
+def test_smoke_density_in_range_and_drifts():
+    a = smoke_layer(64, 48, 0.0, np.random.default_rng(1))
+    b = smoke_layer(64, 48, 2.0, np.random.default_rng(1))
+    assert a.min() >= 0 and a.max() <= 1 and not np.allclose(a, b)
