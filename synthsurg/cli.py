@@ -74,6 +74,13 @@ def cmd_preview(args: argparse.Namespace) -> int:
             out.mkdir(parents=True, exist_ok=True)
             print(contact_sheet(v.path, out / "preview_sheet.png"))
             print(animated(v.path, out / "preview.gif"))
+            root = config.path.parent
+            if (root / "run.json").is_file() and (v.path / "gt_exact_0.csv").is_file():  # generated here
+                from synthsurg.pipeline import world_of
+                from synthsurg.world.view3d import render_world
+
+                world, points = world_of(root, v.case, v.video)
+                print(render_world(world, out / "preview_scene3d.png", points))
     return 0
 
 
@@ -95,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     st.add_argument("--json", type=Path, help="write the numbers as JSON here")
     st.set_defaults(func=cmd_stats)
 
-    pv = sub.add_parser("preview", help="contact sheet PNG and animated GIF per video, with the GT boxes")
+    pv = sub.add_parser("preview", help="contact sheet PNG and animated GIF per video, with the GT boxes; "
+                        "for datasets generated here also a 3D view of the scene (pyvista)")
     pv.add_argument("path", type=Path, help="dataset folder or its config.yaml")
     pv.add_argument("--out", type=Path, help="write here (default: into each video folder)")
     pv.set_defaults(func=cmd_preview)

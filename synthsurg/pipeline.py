@@ -19,7 +19,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 
 from synthsurg import __version__
 from synthsurg.errors import InputError
@@ -32,7 +31,7 @@ from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_y
 from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
-from synthsurg.video import BackgroundWriter, StereoVideoWriter, stack_stereo
+from synthsurg.video import BackgroundWriter, StereoVideoWriter
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import build_world
 
@@ -70,7 +69,7 @@ def exact_csv(frames: list[KeypointFrame], k: int, point) -> str:
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
                  on_frame: Callable[[], None] = lambda: None) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
-    from synthsurg.render.optics import apply_effects, distort, interlace, next_exposure, vignette_gain
+    from synthsurg.render.optics import Endoscope, next_exposure
     from synthsurg.render.renderer import MitsubaRenderer
 
     world = build_world(spec, seed, job.index)
@@ -93,34 +92,21 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
     truth: list[list[KeypointFrame]] = [[] for _ in points]
     previous = None
-    optics = spec.optics
-    vignette = vignette_gain(rig.width_px, rig.height_px, optics.vignetting) if optics.vignetting else None
-    smoke_seed = int(child_rng(seed, "video", job.index, "smoke").integers(2 ** 31))
-    last_raw: list[np.ndarray | None] = [None]  # the previous frame, for interlacing
-
-    def raw_stereo(item: tuple[int, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-        """Runs on the encoder thread, in frame order."""
-        f, pair = item
-        noise = child_rng(seed, "video", job.index, "noise", f)
-        views_raw = [distort(apply_effects(img, optics, world.time_s(f), smoke_seed, noise, vignette), view)
-                     for img, view in zip(pair, views)]
-        frame = stack_stereo(*views_raw, v.stack)
-        if optics.interlace:
-            frame, last_raw[0] = interlace(frame, last_raw[0]), frame
-        return frame
-
+    endoscope = Endoscope(spec.optics, views, v.stack, rig.width_px, rig.height_px, v.fps_hz,
+                          lambda f: child_rng(seed, "video", job.index, "noise", f),
+                          int(child_rng(seed, "video", job.index, "smoke").integers(2 ** 31)))
     writer = StereoVideoWriter(tmp / "video.mp4", (1 if v.stack == "vertical" else 2) * rig.width_px,
                                (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf,
                                preset=v.x264_preset, channels="rgb")
     exposure = spec.light.exposure
-    with BackgroundWriter(writer, raw_stereo) as background:
+    with BackgroundWriter(writer, endoscope) as background:
         for f in range(v.n_frames):
             if f:
                 state = world.state(f)
                 renderer.update(state)
             pair = renderer.render_srgb8(f, exposure)
             background.put((f, pair))
-            exposure = next_exposure(exposure, pair[0], optics)
+            exposure = next_exposure(exposure, pair[0], spec.optics)
             previous = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
                                    renderer.first_hits, previous)
             for k, kf in enumerate(previous):
@@ -135,6 +121,22 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     if final.exists():
         shutil.rmtree(final)
     tmp.rename(final)
+
+
+def world_of(out: Path, case: str, video: str):
+    """Rebuild the world of a generated video from OUT/run.json (same seed, same spec: same world),
+    and its keypoints from the gt_exact_K.csv headers."""
+    from synthsurg.spec import spec_from_dict
+    from synthsurg.truth.keypoints import MaterialPoint
+
+    run = json.loads((out / "run.json").read_text())
+    spec = spec_from_dict(run["specs"][case], str(out / "run.json"))
+    index = (int(case.split("_")[1]) - 1) * run["videos_per_case"] + int(video) - 1
+    points = []
+    for csv in sorted((out / SUBSET / case / video).glob("gt_exact_*.csv")):
+        words = csv.read_text().split("\n", 1)[0].replace(",", "").split()
+        points.append(MaterialPoint(int(words[words.index("face") + 1]), tuple(float(x) for x in words[-3:])))
+    return build_world(spec, run["seed"], index), points
 
 
 def write_dataset_files(out: Path, plan: Plan, seed: int, all_jobs: list[Job], run: dict) -> None:

@@ -36,8 +36,9 @@ def test_presets_load_and_round_trip():
 def test_mixed_scales_presets_down_and_draws_per_case():
     plan = load_plan("mixed")
     sizes = {s.name: (s.video.width_px, s.video.height_px, s.video.n_frames) for s in plan.choices}
-    assert sizes["rigid-cadaver"] == (480, 384, 200)  # 1280x1024 x 0.375
-    assert sizes["handheld-abdomen"] == (480, 192, 200)  # 720x288 x 2/3
+    assert sizes["rigid-cadaver"] == (400, 320, 200)  # 1280x1024 x 0.3125
+    assert sizes["nephrectomy-lowres"] == (400, 224, 200)  # 480x270 x 5/6 = 400x225, rounded to even
+    assert sizes["handheld-abdomen"] == (400, 160, 200)  # 720x288 x 5/9
     assert sizes["beating-heart"] == (360, 288, 200)  # narrower than 480: native
     drawn = [plan.spec_for_case(0, c).name for c in range(40)]
     assert len(set(drawn)) == 5 and drawn == [plan.spec_for_case(0, c).name for c in range(40)]

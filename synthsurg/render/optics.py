@@ -11,6 +11,7 @@ import cv2 as cv
 import numpy as np
 
 from synthsurg.spec import OpticsSpec
+from synthsurg.video import stack_stereo
 from synthsurg.world.rig import IdealView
 
 
@@ -76,3 +77,29 @@ def next_exposure(exposure: float, img_srgb8: np.ndarray, spec: OpticsSpec) -> f
     # sRGB ~ linear^(1/2.2): a brightness ratio r needs an exposure ratio r^2.2
     wanted = exposure * (spec.exposure_target / mean) ** 2.2
     return float(np.clip(exposure * (wanted / exposure) ** spec.exposure_speed, 0.05, 50))
+
+
+class Endoscope:
+    """One video's image formation, frame by frame in order: effects on each 8-bit view, the lens
+    remap, stacking, interlacing. Noise draws from a generator per frame, so it is reproducible."""
+
+    def __init__(self, spec: OpticsSpec, views: tuple[IdealView, IdealView], stack: str, width_px: int,
+                 height_px: int, fps_hz: float, noise_rng, smoke_seed: int):
+        self.spec = spec
+        self.views = views
+        self.stack = stack
+        self.fps_hz = fps_hz
+        self.noise_rng = noise_rng  # frame -> np.random.Generator
+        self.smoke_seed = smoke_seed
+        self.vignette = vignette_gain(width_px, height_px, spec.vignetting) if spec.vignetting else None
+        self._last: np.ndarray | None = None
+
+    def __call__(self, item: tuple[int, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        f, pair = item
+        rng = self.noise_rng(f)
+        raw = [distort(apply_effects(img, self.spec, f / self.fps_hz, self.smoke_seed, rng, self.vignette), view)
+               for img, view in zip(pair, self.views)]
+        frame = stack_stereo(*raw, self.stack)
+        if self.spec.interlace:
+            frame, self._last = interlace(frame, self._last), frame
+        return frame

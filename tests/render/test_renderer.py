@@ -120,7 +120,6 @@ def test_tool_covering_the_keypoint_pixel_means_not_visible():
     truth = TruthSpec()
     state = world.state(0)
     renderer.update(state)
-    n = world.tissue.grid
     # a point near where the camera looks, which the probe passes over
     centre = np.argmin(np.linalg.norm(state.tissue_mm[world.tissue.faces[:, 0]] - world.target_mm, axis=1))
     points = [MaterialPoint(int(centre), (1 / 3, 1 / 3, 1 / 3))]

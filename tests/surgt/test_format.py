@@ -8,7 +8,7 @@ import yaml
 
 from synthsurg.errors import InputError
 from synthsurg.surgt.format import (
-    GTFrame, VideoInfo, config_to_yaml, gt_to_yaml, info_to_yaml, load_yaml, parse_gt, read_calibration, read_config,
+    GTFrame, VideoInfo, config_to_yaml, gt_to_yaml, info_to_yaml, load_yaml, read_calibration, read_config,
     read_gt, read_info, write_calibration,
 )
 from synthsurg.surgt.toy import rectified_calibration

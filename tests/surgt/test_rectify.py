@@ -6,7 +6,7 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.surgt.format import Calibration, read_calibration, read_info
+from synthsurg.surgt.format import Calibration, read_calibration
 from synthsurg.surgt.rectify import Rectifier, rectify_points, stereo_rectify
 from synthsurg.video import read_frames, split_stereo
 

@@ -4,7 +4,7 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.spec import MotionSpec, RigSpec, VideoSpec
+from synthsurg.spec import RigSpec, VideoSpec
 from synthsurg.world.camera_path import look_at
 from synthsurg.world.deform import DeformParams, deform
 from synthsurg.world.rig import ideal_view, make_rig
