@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Callable
 
 
+import numpy as np
+
 from synthsurg import __version__
 from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text, sha256_of
@@ -66,6 +68,30 @@ def exact_csv(frames: list[KeypointFrame], k: int, point) -> str:
     return "\n".join(lines) + "\n"
 
 
+def image_motion_px(labels: list[KeypointFrame], previous: list[KeypointFrame] | None) -> float:
+    """Largest keypoint displacement in the rectified left view since the last frame."""
+    if previous is None:
+        return 0.0
+    return max((float(np.hypot(a.uv_left[0] - b.uv_left[0], a.uv_left[1] - b.uv_left[1]))
+                for a, b in zip(labels, previous)), default=0.0)
+
+
+def render_frame(renderer, world, f: int, exposure: float, motion_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """The frame's stereo pair; where motion is fast, the mean of sub-frames spread over the exposure.
+
+    Leaves the renderer at a sub-frame's state: call it after the frame's ray casts."""
+    o = world.spec.optics
+    if not (o.motion_blur_px and motion_px > o.motion_blur_px):
+        return renderer.render_srgb8(f, exposure)
+    n = o.motion_blur_subframes
+    total = None
+    for j in range(n):
+        renderer.update(world.state(f, ((j + 0.5) / n - 0.5) * o.shutter))
+        pair = renderer.render_srgb8(f * 32 + j, exposure)
+        total = [p.astype(np.float32) for p in pair] if total is None else [t + p for t, p in zip(total, pair)]
+    return tuple((t / n + 0.5).astype(np.uint8) for t in total)  # type: ignore[return-value]
+
+
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
                  on_frame: Callable[[], None] = lambda: None) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
@@ -104,13 +130,14 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             if f:
                 state = world.state(f)
                 renderer.update(state)
-            pair = renderer.render_srgb8(f, exposure)
+            labels = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
+                                 renderer.first_hits, previous)
+            pair = render_frame(renderer, world, f, exposure, image_motion_px(labels, previous))
             background.put((f, pair))
             exposure = next_exposure(exposure, pair[0], spec.optics)
-            previous = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
-                                   renderer.first_hits, previous)
-            for k, kf in enumerate(previous):
+            for k, kf in enumerate(labels):
                 truth[k].append(kf)
+            previous = labels
             on_frame()
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
     for k, (name, frames) in enumerate(zip(names, truth)):

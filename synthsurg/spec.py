@@ -117,6 +117,10 @@ class OpticsSpec:
     exposure_speed: float = _f(0.3, 0, 1, "AE: share of the error corrected per frame")
     smoke: float = _f(0.0, 0, 1, "density of a drifting haze (electrocautery smoke)")
     interlace: bool = _f(False, doc="odd rows from the previous frame, as an interlaced camera shows motion")
+    motion_blur_px: float = _f(0.0, 0, 1000, "image motion per frame (keypoints, tool tips) above which the "
+                               "frame is averaged over sub-frames of its exposure; 0: off")
+    motion_blur_subframes: int = _f(4, 2, 32, "sub-frames per blurred frame")
+    shutter: float = _f(0.5, 0.01, 1, "exposure as a share of the frame period")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ def tiny_dataset(tmp_path: Path) -> Path:
     })
 
 
+ALL_OPTICS = {"vignetting": 0.3, "noise_levels": 2.0, "auto_exposure": True, "smoke": 0.2, "interlace": True}
 TINY = {"video": {"width_px": 160, "height_px": 128, "n_frames": 24, "spp": 1, "fps_hz": 25},
         "tissue": {"grid": 64, "texture_px": 256}}
 
@@ -37,9 +38,11 @@ def tiny_spec(**sections):
 
 @pytest.fixture(scope="session")
 def generated(tmp_path_factory) -> Path:
-    """A small generated dataset: 3 videos (2 cases), 2 keypoints each, distorted rigs, one tool pass."""
+    """A small generated dataset: 3 videos (2 cases), 2 keypoints each, distorted rigs, one tool pass,
+    every image-formation effect on."""
     from synthsurg.pipeline import generate
 
     out = tmp_path_factory.mktemp("gen") / "ds"
-    generate(tiny_spec(), out, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
+    generate(tiny_spec(optics=ALL_OPTICS), out, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb",
+             progress=False)
     return out

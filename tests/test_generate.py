@@ -16,7 +16,7 @@ from synthsurg.pipeline import generate
 from synthsurg.surgt.format import read_config
 from synthsurg.surgt.protocol import load_video
 from synthsurg.surgt.rectify import stereo_rectify
-from tests.conftest import tiny_spec
+from tests.conftest import ALL_OPTICS, tiny_spec
 
 
 def video_folders(root: Path):
@@ -67,7 +67,8 @@ def test_q_reconstructs_the_simulated_point(generated):
 
 def test_same_seed_same_bytes(generated, tmp_path):
     again = tmp_path / "again"
-    generate(tiny_spec(), again, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
+    generate(tiny_spec(optics=ALL_OPTICS), again, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb",
+             progress=False)
     for a, b in zip(video_folders(generated), video_folders(again)):
         for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "calibration.yaml", "info.yaml",
                      "video.mp4"):
@@ -102,3 +103,28 @@ def test_cli_bad_arguments_one_line(tmp_path):
         r = subprocess.run([sys.executable, "generate.py", "--out", str(tmp_path / "x"), "--quiet", *args],
                            capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
         assert r.returncode == 2 and needle in r.stderr and r.stderr.strip().count("\n") == 0, r.stderr
+
+
+def test_preview_pictures(generated, tmp_path):
+    import cv2 as cv
+
+    assert main(["preview", str(generated), "--out", str(tmp_path)]) == 0
+    folder = tmp_path / "test" / "case_1" / "1"
+    sheet = cv.imread(str(folder / "preview_sheet.png"))
+    green = (sheet[..., 1] > 150) & (sheet[..., 0] < 60) & (sheet[..., 2] < 60)  # the visible boxes
+    assert green.sum() > 20
+    assert (folder / "preview.gif").stat().st_size > 1000
+    scene = cv.imread(str(folder / "preview_scene3d.png"))
+    assert scene is not None and scene.std() > 10  # a picture, not a blank
+
+
+def test_motion_blur_changes_pixels_not_truth(tmp_path):
+    base = dict(video={"n_frames": 6}, camera={"path": "handheld", "tremor_deg": 3.0})
+    sharp, blurred = tmp_path / "sharp", tmp_path / "blur"
+    generate(tiny_spec(**base), sharp, n=1, seed=4, variant="llvm_ad_rgb", progress=False)
+    generate(tiny_spec(**base, optics={"motion_blur_px": 0.01, "motion_blur_subframes": 3}), blurred, n=1, seed=4,
+             variant="llvm_ad_rgb", progress=False)
+    a, b = sharp / "test/case_1/1", blurred / "test/case_1/1"
+    assert (a / "gt_rectified_0.yaml").read_bytes() == (b / "gt_rectified_0.yaml").read_bytes()
+    assert (a / "gt_exact_0.csv").read_bytes() == (b / "gt_exact_0.csv").read_bytes()
+    assert (a / "video.mp4").read_bytes() != (b / "video.mp4").read_bytes()

@@ -63,8 +63,22 @@ class World:
         return float((1 - a) * (1 - b) * z[i, j] + a * (1 - b) * z[i, j + 1] + (1 - a) * b * z[i + 1, j]
                      + a * b * z[i + 1, j + 1])
 
-    def state(self, frame: int) -> FrameState:
-        t = self.time_s(frame)
+    def pose_at(self, frame: int, offset_frames: float) -> np.ndarray:
+        """World-from-left pose between frames (for sub-frame motion blur): linear in position,
+        rotations blended and re-orthonormalised (they differ by a fraction of a degree per frame)."""
+        if offset_frames == 0:
+            return self.poses[frame]
+        x = float(np.clip(frame + offset_frames, 0, self.n_frames - 1))
+        a, s = int(np.floor(x)), x - np.floor(x)
+        b = min(a + 1, self.n_frames - 1)
+        m = (1 - s) * self.poses[a] + s * self.poses[b]
+        u, _, vt = np.linalg.svd(m[:3, :3])
+        m[:3, :3] = u @ vt
+        return m
+
+    def state(self, frame: int, offset_frames: float = 0.0) -> FrameState:
+        """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur)."""
+        t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
         tools, contacts = [], []
         for mesh, tp in zip(self.tool_meshes, self.passes):
             v, tip = tool_vertices(mesh, tp, t, self.surface_z(*self.target_mm[:2]))
@@ -74,7 +88,7 @@ class World:
                 if depth > 0:
                     contacts.append((float(tip[0]), float(tip[1]), float(depth)))
         tissue = deform(self.tissue.vertices_mm, t, self.deform, contacts).astype(np.float32).astype(np.float64)
-        left = self.poses[frame]
+        left = self.pose_at(frame, offset_frames)
         right = left @ np.linalg.inv(self.rig.right_from_left())
         light = left.copy()
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2

@@ -61,3 +61,16 @@ def test_rectified_rig_and_distorted_rig():
     back, _ = cv.projectPoints(rays, np.zeros(3), np.zeros(3), d.k_left, d.d_left)
     assert np.abs(back.reshape(-1, 2) - np.stack([jj.ravel(), ii.ravel()], 1)).max() < 1e-3
     assert view.map_x.min() >= 0 and view.map_x.max() <= 159  # every raw pixel's ray was rendered
+
+
+def test_pose_between_frames_is_interpolated():
+    from synthsurg.spec import spec_from_dict
+    from synthsurg.world.timeline import build_world
+
+    w = build_world(spec_from_dict({"video": {"n_frames": 5, "width_px": 64, "height_px": 48},
+                                    "tissue": {"grid": 16, "texture_px": 64}}), 0, 0)
+    assert np.array_equal(w.pose_at(2, 0.0), w.poses[2])
+    mid = w.pose_at(2, 0.5)
+    assert mid[:3, 3] == pytest.approx((w.poses[2][:3, 3] + w.poses[3][:3, 3]) / 2)
+    assert np.allclose(mid[:3, :3] @ mid[:3, :3].T, np.eye(3))
+    assert w.state(2, 0.5).t_s == pytest.approx(2.5 / 25)
