@@ -5,7 +5,6 @@ A pose is a 4x4 world-from-camera matrix with OpenCV camera axes (x right, y dow
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -26,21 +25,6 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
     return m
 
 
-@dataclass(frozen=True)
-class View:
-    """Where the camera looks from: target (x, y) on the tissue, distance, tilt, azimuth, roll."""
-
-    tx_mm: float
-    ty_mm: float
-    distance_mm: float
-    tilt_deg: float
-    azimuth_deg: float
-    roll_deg: float
-
-    def as_array(self) -> np.ndarray:
-        return np.array([self.tx_mm, self.ty_mm, self.distance_mm, self.tilt_deg, self.azimuth_deg, self.roll_deg])
-
-
 def pose_from_view(v: np.ndarray, surface_z: Callable[[float, float], float]) -> np.ndarray:
     tx, ty, dist, tilt, az, roll = v
     target = np.array([tx, ty, surface_z(tx, ty)])
@@ -55,14 +39,15 @@ def _smoothstep(s: np.ndarray) -> np.ndarray:
     return s * s * (3 - 2 * s)
 
 
-def sample_view(spec: CameraSpec, rng: np.random.Generator, around=(0.0, 0.0), spread_mm: float = 0.0) -> np.ndarray:
-    return View(around[0] + rng.uniform(-1, 1) * spread_mm, around[1] + rng.uniform(-1, 1) * spread_mm,
-                uniform(rng, spec.distance_mm), uniform(rng, spec.tilt_deg), rng.uniform(0, 360),
-                rng.uniform(-30, 30)).as_array()
+def sample_view(spec: CameraSpec, rng: np.random.Generator) -> np.ndarray:
+    """A view: (target x mm, target y mm, distance mm, tilt deg, azimuth deg, roll deg), looking at the
+    middle of the tissue patch."""
+    return np.array([0.0, 0.0, uniform(rng, spec.distance_mm), uniform(rng, spec.tilt_deg), rng.uniform(0, 360),
+                     rng.uniform(-30, 30)])
 
 
 def camera_views(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """(n, 6) view parameters over time, before tremor."""
+    """(n, 6) view parameters (see sample_view) over time, before tremor."""
     base = sample_view(spec, rng)
     n = len(times_s)
     if spec.path == "static":

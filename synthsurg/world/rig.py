@@ -36,10 +36,6 @@ class StereoRig:
         m[:3, :3], m[:3, 3] = self.r, self.t_mm
         return m
 
-    @property
-    def is_distorted(self) -> bool:
-        return bool(np.any(self.d_left) or np.any(self.d_right))
-
 
 def make_rig(spec: RigSpec, video: VideoSpec, rng: np.random.Generator) -> StereoRig:
     w, h = video.width_px, video.height_px

@@ -21,11 +21,6 @@ class TissueMesh:
     uv: np.ndarray  # (N, 2) float64
     grid: int  # vertices per side (vertex (i, j) is index i * grid + j)
 
-    def to_trimesh(self):
-        import trimesh
-
-        return trimesh.Trimesh(self.vertices_mm, self.faces, process=False)
-
 
 def grid_faces(n: int) -> np.ndarray:
     idx = np.arange(n * n).reshape(n, n)
@@ -60,11 +55,3 @@ def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:
     uv = np.stack([x.ravel(), y.ravel()], 1) / spec.size_mm + 0.5  # the texture covers the patch once
     return TissueMesh(vertices, grid_faces(n), uv, n)
 
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted vertex normals, unit length."""
-    fn = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
-    vn = np.zeros_like(vertices)
-    for c in range(3):
-        np.add.at(vn, faces[:, c], fn)
-    return vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)

@@ -8,7 +8,7 @@ from synthsurg.spec import RigSpec, VideoSpec
 from synthsurg.world.camera_path import look_at
 from synthsurg.world.deform import DeformParams, deform
 from synthsurg.world.rig import ideal_view, make_rig
-from synthsurg.world.tissue import grid_faces, vertex_normals
+from synthsurg.world.tissue import grid_faces
 
 
 def params(**kw):
@@ -29,11 +29,13 @@ def test_breathing_peaks_a_quarter_period_in_and_push_dents():
     assert np.array_equal(deform(rest, 1.0, params(rigid=True)), rest)
 
 
-def test_grid_normals_point_up():
+def test_grid_faces_are_wound_towards_the_camera():
     n = 4
     x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
     v = np.stack([x.ravel(), y.ravel(), np.zeros(n * n)], 1)
-    assert np.allclose(vertex_normals(v, grid_faces(n)), [0, 0, 1])
+    f = grid_faces(n)
+    normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    assert len(f) == 2 * (n - 1) ** 2 and np.all(normals[:, 2] > 0) and np.allclose(normals[:, :2], 0)
 
 
 def test_look_at_puts_the_target_on_the_optical_axis():
@@ -49,9 +51,9 @@ def test_rectified_rig_and_distorted_rig():
     rig = make_rig(RigSpec(rectified=True, baseline_mm=(5.0, 5.0), hfov_deg=(90.0, 90.0)), video,
                    np.random.default_rng(0))
     assert rig.k_left[0, 0] == pytest.approx(80.0)  # W / 2 / tan(45 deg)
-    assert rig.t_mm.tolist() == [-5.0, 0.0, 0.0] and not rig.is_distorted
+    assert rig.t_mm.tolist() == [-5.0, 0.0, 0.0] and not np.any(rig.d_left) and not np.any(rig.d_right)
     d = make_rig(RigSpec(), video, np.random.default_rng(0))
-    assert 4.0 <= np.linalg.norm(d.t_mm) <= 6.0 * 1.001 and d.is_distorted
+    assert 4.0 <= np.linalg.norm(d.t_mm) <= 6.0 * 1.001 and np.any(d.d_left)
     view = ideal_view(d.k_left, d.d_left, 160, 128)
     # each raw pixel samples the ideal pixel of its own ray: distorting that ray lands back on the pixel
     jj, ii = np.meshgrid(np.arange(0, 160, 7.0), np.arange(0, 128, 7.0))
