@@ -25,7 +25,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--reference", required=True, help="a checkout of Cartucho/SurgT_benchmarking")
     ap.add_argument("--config", required=True)
-    ap.add_argument("--tracker", default="csrt", choices=("csrt", "kcf", "mil"))
+    ap.add_argument("--tracker", default="csrt", help="csrt, kcf, mil, or a synthsurg built-in (oracles too)")
     ap.add_argument("--subset", default="test", choices=("validation", "test"))
     args = ap.parse_args()
     sys.path.insert(0, os.path.abspath(args.reference))
@@ -35,7 +35,7 @@ def main() -> None:
     from synthsurg.surgt.report import evaluate_subset
     from synthsurg.trackers import get_tracker
 
-    create = {"csrt": cv.TrackerCSRT_create, "kcf": cv.TrackerKCF_create, "mil": cv.TrackerMIL_create}[args.tracker]
+    create = {"csrt": cv.TrackerCSRT_create, "kcf": cv.TrackerKCF_create, "mil": cv.TrackerMIL_create}.get(args.tracker)
 
     class PerViewTracker:  # the reference's sample tracker, with the chosen OpenCV tracker
         def __init__(self, im1, im2, b1, b2):
@@ -48,7 +48,32 @@ def main() -> None:
             ok2, b2 = self.t2.update(im2)
             return (b1 if ok1 else None), (b2 if ok2 else None)
 
-    ref_eval.Tracker = PerViewTracker
+    # synthsurg's built-ins (the oracles read the GT): the reference's frame loop reads the GT of each
+    # frame through Video.get_bbox_gt before it builds or updates the tracker; note which frame that is
+    seen = {}
+    get_bbox_gt = ref_eval.Video.get_bbox_gt
+
+    def noting_get_bbox_gt(video, frame_counter):
+        seen["video"], seen["frame"] = video, frame_counter
+        return get_bbox_gt(video, frame_counter)
+
+    class BuiltinTracker:
+        factory = None
+
+        def __init__(self, im1, im2, b1, b2):
+            from synthsurg.surgt.format import parse_gt
+            from synthsurg.trackers.base import AnchorContext
+
+            gt = parse_gt(seen["video"].gt_data, "reference gt")
+            self.t = self.factory.make(im1, im2, b1, b2, AnchorContext(gt, seen["frame"], 0, ""))
+
+        def tracker_update(self, im1, im2):
+            return self.t.tracker_update(im1, im2)
+
+    if create is None:
+        BuiltinTracker.factory = get_tracker(args.tracker)
+        ref_eval.Video.get_bbox_gt = noting_get_bbox_gt
+    ref_eval.Tracker = PerViewTracker if create else BuiltinTracker
     config = ref_utils.load_yaml_data(args.config)
     data = config[args.subset]
     ref = {}
@@ -73,6 +98,7 @@ def main() -> None:
     ours_cfg = read_config(args.config)
     subset = next(s for s in ours_cfg.subsets if s.name == args.subset)
     ours = evaluate_subset(ours_cfg, subset, get_tracker(args.tracker))
+    ref_eval.Video.get_bbox_gt = get_bbox_gt
     names = ("acc", "rob_2d", "err_2d", "err_2d_std", "rob_3d", "err_3d", "err_3d_std", "n_f_2d", "n_f_rob", "n_f_3d")
     worst, count = 0.0, 0
 

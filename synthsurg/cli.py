@@ -84,6 +84,29 @@ def cmd_preview(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from synthsurg.scenarios import SCENARIOS, run
+
+    if args.list or not args.run:
+        for s in SCENARIOS.values():
+            print(f"{s.name:<24} tracker {s.tracker}\n    {s.description}")
+        return 0
+    names = list(SCENARIOS) if args.run == "all" else [args.run]
+    if args.out is None:
+        raise InputError("scenarios --run needs --out DIR")
+    failures = []
+    for name in names:
+        if name not in SCENARIOS:
+            raise InputError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}, all")
+        got, wrong = run(SCENARIOS[name], args.out / name)
+        failures += wrong
+        shown = ", ".join(f"{k} {v:.6g}" if v is not None else f"{k} -" for k, v in got.items())
+        print(f"{'FAIL' if wrong else 'ok  '} {name}: {shown}")
+    for w in failures:
+        print(f"error: {w}", file=sys.stderr)
+    return 1 if failures else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="synthsurg", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -107,6 +130,12 @@ def main(argv: list[str] | None = None) -> int:
     pv.add_argument("path", type=Path, help="dataset folder or its config.yaml")
     pv.add_argument("--out", type=Path, help="write here (default: into each video folder)")
     pv.set_defaults(func=cmd_preview)
+
+    sc = sub.add_parser("scenarios", help="known-answer datasets for the metrics, each with its paired tracker")
+    sc.add_argument("--list", action="store_true", help="list the scenarios and their closed-form answers")
+    sc.add_argument("--run", metavar="NAME", help="build and score one scenario (or all)")
+    sc.add_argument("--out", type=Path, help="where --run writes the datasets")
+    sc.set_defaults(func=cmd_scenarios)
 
     from synthsurg.generate_cli import add_generate_parser
     add_generate_parser(sub)

@@ -41,7 +41,7 @@ def textured_views(width_px: int, height_px: int, n: int, shift_px: int, seed: i
 
 
 def moving_gt(n: int, shift_px: int = 1, invisible: Iterable[int] = (), difficult: Iterable[int] = (),
-              u0: int = 20, v0: int = 14) -> list[GTFrame]:
+              u0: int = 20, v0: int = 14, box_px: int = BOX_PX) -> list[GTFrame]:
     """GT of a texture point moving with textured_views: left box at u0 + i * shift_px."""
     invisible, difficult = set(invisible), set(difficult)
     out = []
@@ -50,7 +50,7 @@ def moving_gt(n: int, shift_px: int = 1, invisible: Iterable[int] = (), difficul
             out.append(GTFrame(False, False, None, None))
             continue
         u = u0 + i * shift_px
-        out.append(GTFrame(True, i in difficult, (u, v0, BOX_PX, BOX_PX), (u - DISPARITY_PX, v0, BOX_PX, BOX_PX)))
+        out.append(GTFrame(True, i in difficult, (u, v0, box_px, box_px), (u - DISPARITY_PX, v0, box_px, box_px)))
     return out
 
 

@@ -7,7 +7,8 @@ import importlib
 from synthsurg.errors import InputError
 from synthsurg.trackers.base import AnchorContext, Tracker, TrackerFactory
 
-BUILTIN = ("csrt", "kcf", "mil", "csrt-stereo", "oracle", "oracle-shift=PX", "oracle-scale=K", "oracle-dropout=P")
+BUILTIN = ("csrt", "kcf", "mil", "csrt-stereo", "oracle", "oracle-shift=PX", "oracle-scale=K", "oracle-dropout=P",
+           "oracle-hold", "oracle-drift=FRAME", "oracle-right-shift=PX", "oracle-garbage-difficult")
 
 
 def _opencv(kind: str) -> TrackerFactory:
@@ -17,8 +18,8 @@ def _opencv(kind: str) -> TrackerFactory:
 
 
 def get_tracker(name: str) -> TrackerFactory:
-    """`csrt`, `kcf`, `mil`, `csrt-stereo`, `oracle`, `oracle-shift=3`, `oracle-scale=1.2`,
-    `oracle-dropout=0.1`, or `package.module:Class` (a class with the SurgT tracker interface)."""
+    """A built-in (see BUILTIN; the oracles replay the GT, perturbed by a known amount) or
+    `package.module:Class` (a class with the SurgT tracker interface)."""
     from synthsurg.trackers import oracle as o
 
     if name in ("csrt", "kcf", "mil"):
@@ -27,9 +28,12 @@ def get_tracker(name: str) -> TrackerFactory:
         from synthsurg.trackers.opencv import CSRTStereoTracker
 
         return TrackerFactory.from_class(name, CSRTStereoTracker)
-    if name == "oracle":
-        return TrackerFactory(name, lambda l, r, bl, br, ctx: o.OracleTracker(ctx))
-    perturbed = {"oracle-shift": o.ShiftedOracle, "oracle-scale": o.ScaledOracle, "oracle-dropout": o.DropoutOracle}
+    plain = {"oracle": o.OracleTracker, "oracle-hold": o.HoldingOracle, "oracle-garbage-difficult": o.DifficultGarbageOracle}
+    if name in plain:
+        cls0 = plain[name]
+        return TrackerFactory(name, lambda l, r, bl, br, ctx: cls0(ctx))
+    perturbed = {"oracle-shift": o.ShiftedOracle, "oracle-scale": o.ScaledOracle, "oracle-dropout": o.DropoutOracle,
+                 "oracle-drift": o.DriftingOracle, "oracle-right-shift": o.RightShiftedOracle}
     base, _, arg = name.partition("=")
     if base in perturbed:
         try:
