@@ -2,7 +2,7 @@
 
 Output layout (SurgT, as the benchmarking tool reads it):
   OUT/config.yaml  OUT/spec.yaml (the spec used, per case)  OUT/manifest.json (arguments, versions, sha256)
-  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv}
+  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv, events.json}
 A video is rendered into OUT/test/case_C/.V.partial/ and renamed when complete, so a rerun skips
 finished videos and redoes unfinished ones.
 """
@@ -32,6 +32,7 @@ from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_y
     read_info, write_calibration
 from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
+from synthsurg.truth.events import SMOKE_EVENT, events, frame_types
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
 from synthsurg.video import BackgroundWriter, StereoVideoWriter
 from synthsurg.world.rig import ideal_view
@@ -92,6 +93,23 @@ def render_frame(renderer, world, f: int, exposure: float, motion_px: float) -> 
     return tuple((t / n + 0.5).astype(np.uint8) for t in total)  # type: ignore[return-value]
 
 
+def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: SceneSpec, endoscope, rig) -> list[set]:
+    """Event types of each keypoint in this frame (see truth.events), from the simulation."""
+    from synthsurg.render.optics import smoke_density
+    from synthsurg.truth.keypoints import positions
+
+    x = positions(points, faces, state.tissue_mm)
+    out = []
+    for k, kf in enumerate(labels):
+        deformed = any(np.hypot(x[k, 0] - cx, x[k, 1] - cy) < 2 * spec.motion.push_radius_mm
+                       for cx, cy, _ in state.contacts)
+        smoky = bool(spec.optics.smoke) and spec.optics.smoke * float(smoke_density(
+            kf.uv_left[0] / rig.width_px, kf.uv_left[1] / rig.height_px, state.t_s,
+            np.random.default_rng(endoscope.smoke_seed))) > SMOKE_EVENT
+        out.append(frame_types(kf.reasons, deformed, smoky))
+    return out
+
+
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
                  on_frame: Callable[[], None] = lambda: None) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
@@ -125,6 +143,7 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                                (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf,
                                preset=v.x264_preset, channels="rgb")
     exposure = spec.light.exposure
+    event_types: list[list[set[str]]] = [[] for _ in points]
     with BackgroundWriter(writer, endoscope) as background:
         for f in range(v.n_frames):
             if f:
@@ -137,12 +156,18 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             exposure = next_exposure(exposure, pair[0], spec.optics)
             for k, kf in enumerate(labels):
                 truth[k].append(kf)
+            for k, types in enumerate(frame_event_types(state, points, faces, labels, spec, endoscope, rig)):
+                event_types[k].append(types)
             previous = labels
             on_frame()
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
     for k, (name, frames) in enumerate(zip(names, truth)):
         atomic_write_text(tmp / name, gt_to_yaml([kf.gt() for kf in frames]))
         atomic_write_text(tmp / f"gt_exact_{k}.csv", exact_csv(frames, k, points[k]))
+    kp_anchors = [anchors([kf.gt() for kf in frames], rig.width_px, rig.height_px, spec.truth.anchor_spacing_frames)
+                  for frames in truth]
+    atomic_write_text(tmp / "events.json", json.dumps({"video_id": f"{job.case}/{job.video}", "anchors": kp_anchors,
+                                                       "events": events(event_types)}, indent=1) + "\n")
     write_calibration(tmp / "calibration.yaml", rig.calibration())
     atomic_write_text(tmp / "info.yaml", info_to_yaml(VideoInfo(v.stack, rig.width_px, rig.height_px, "video.mp4", names)))
     if final.exists():

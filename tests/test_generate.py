@@ -128,3 +128,21 @@ def test_motion_blur_changes_pixels_not_truth(tmp_path):
     assert (a / "gt_rectified_0.yaml").read_bytes() == (b / "gt_rectified_0.yaml").read_bytes()
     assert (a / "gt_exact_0.csv").read_bytes() == (b / "gt_exact_0.csv").read_bytes()
     assert (a / "video.mp4").read_bytes() != (b / "video.mp4").read_bytes()
+
+
+def test_event_labels_match_the_exact_truth(generated):
+    seen = 0
+    for folder in video_folders(generated):
+        ev = json.loads((folder / "events.json").read_text())
+        assert ev["video_id"] == f"{folder.parent.name}/{folder.name}"
+        cfg_anchors = [v.anchors for s in read_config(generated / "config.yaml").subsets for v in s.videos
+                       if v.path == folder][0]
+        assert [tuple(a) for a in ev["anchors"]] == list(cfg_anchors)
+        for k in (0, 1):
+            reasons = [line.split(",")[3] for line in (folder / f"gt_exact_{k}.csv").read_text().splitlines()[2:]]
+            hidden = {f for f, r in enumerate(reasons) if "occluded_tool" in r or "hidden" in r}
+            spans = {f for e in ev["events"] if e["type"] == "i_o" and e["keypoint"] == k
+                     for f in range(e["start_frame"], e["end_frame"] + 1)}
+            assert spans == hidden
+            seen += len(spans)
+    assert seen > 0  # the tool pass does hide keypoints in this dataset

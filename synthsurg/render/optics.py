@@ -29,17 +29,23 @@ def vignette_gain(width_px: int, height_px: int, strength: float) -> np.ndarray:
     return (1 - strength * r2 ** 1.5).astype(np.float32)[..., None]
 
 
-def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
-    """(H, W, 1) haze density in [0, 1]: smooth blobs drifting and swirling over time."""
-    out = np.zeros((height_px, width_px), np.float32)
-    jj, ii = np.meshgrid(np.arange(width_px, dtype=np.float32) / width_px, np.arange(height_px, dtype=np.float32) / height_px)
+def smoke_density(x: np.ndarray, y: np.ndarray, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
+    """Haze density in [0, 1] at image positions given as fractions of the width and height:
+    smooth blobs drifting over time."""
+    out = np.zeros(np.broadcast(x, y).shape, np.float32)
     for _ in range(6):
         cx, cy, vx, vy = seed_rng.uniform(0, 1, 2).tolist() + seed_rng.uniform(-0.08, 0.08, 2).tolist()
         rad = seed_rng.uniform(0.15, 0.4)
-        x = (cx + vx * t_s) % 1.4 - 0.2
-        y = (cy + vy * t_s) % 1.4 - 0.2
-        out += np.exp(-((jj - x) ** 2 + (ii - y) ** 2) / (2 * rad ** 2))
-    return np.clip(out / 2, 0, 1)[..., None]
+        bx = (cx + vx * t_s) % 1.4 - 0.2
+        by = (cy + vy * t_s) % 1.4 - 0.2
+        out += np.exp(-((x - bx) ** 2 + (y - by) ** 2) / (2 * rad ** 2))
+    return np.clip(out / 2, 0, 1)
+
+
+def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
+    """(H, W, 1) haze density over the image."""
+    x, y = np.meshgrid(np.arange(width_px, dtype=np.float32) / width_px, np.arange(height_px, dtype=np.float32) / height_px)
+    return smoke_density(x, y, t_s, seed_rng)[..., None]
 
 
 def apply_effects(img: np.ndarray, spec: OpticsSpec, t_s: float, smoke_rng_seed: int,

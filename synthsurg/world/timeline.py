@@ -30,6 +30,7 @@ class FrameState:
     world_from_left: np.ndarray  # 4x4, OpenCV camera axes
     world_from_right: np.ndarray
     world_from_light: np.ndarray  # spot light at the scope tip, looking along the view
+    contacts: tuple[tuple[float, float, float], ...] = ()  # tool tips pressing the tissue: (x_mm, y_mm, depth_mm)
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,7 +93,7 @@ class World:
         right = left @ np.linalg.inv(self.rig.right_from_left())
         light = left.copy()
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
-        return FrameState(frame, t, tissue, tuple(tools), left, right, light)
+        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts))
 
 
 def build_world(spec: SceneSpec, seed: int, video: int) -> World:

@@ -1,0 +1,51 @@
+"""Event labels per video, in the layout of the SurgT event annotations, derived from the simulation.
+
+{"video_id": "case_1/1", "anchors": [[...] per keypoint], "events": [{"type", "start_frame",
+"end_frame", "keypoint"}]}: frames zero-based, end_frame inclusive; "keypoint" is ours (SurgT videos
+have one keypoint). Types, per keypoint and frame:
+  i_o  instrument occlusion: a tool hides the keypoint, or most of its 2.5 mm patch
+  o_f  out of frame: the keypoint is outside a rectified view (or behind a camera)
+  f    fast movement: image motion above the difficulty threshold
+  d    deformation: a tool tip presses the tissue within 2 push radii of the keypoint
+  s    smoke: the haze in front of the keypoint is denser than SMOKE_EVENT
+  o    other: a saturated specular highlight on the keypoint
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+REASON_TYPES = {"occluded_tool": "i_o", "hidden": "i_o", "out_of_view": "o_f", "motion": "f", "highlight": "o"}
+TYPES = ("i_o", "o_f", "f", "d", "s", "o")
+SMOKE_EVENT = 0.3
+
+
+def runs(flags: Sequence[bool]) -> list[tuple[int, int]]:
+    """(start, end) inclusive of each run of True."""
+    out, start = [], None
+    for i, x in enumerate(list(flags) + [False]):
+        if x and start is None:
+            start = i
+        elif not x and start is not None:
+            out.append((start, i - 1))
+            start = None
+    return out
+
+
+def frame_types(reasons: str, deformed: bool, smoky: bool) -> set[str]:
+    types = {REASON_TYPES[r] for r in reasons.split("+") if r in REASON_TYPES}
+    if deformed:
+        types.add("d")
+    if smoky:
+        types.add("s")
+    return types
+
+
+def events(per_frame: Sequence[Sequence[set[str]]]) -> list[dict]:
+    """per_frame[k][f]: the event types of keypoint k at frame f -> spans, sorted by keypoint, type, start."""
+    out = []
+    for k, frames in enumerate(per_frame):
+        for t in TYPES:
+            for a, b in runs([t in types for types in frames]):
+                out.append({"type": t, "start_frame": a, "end_frame": b, "keypoint": k})
+    return out
