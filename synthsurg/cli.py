@@ -23,7 +23,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from synthsurg.surgt.format import read_config
-    from synthsurg.surgt.report import evaluate_subset, table, to_json
+    from synthsurg.surgt.report import evaluate_subset, event_breakdown, read_events, table, to_json
     from synthsurg.trackers import get_tracker
 
     config = read_config(_config_path(args.path))
@@ -32,16 +32,27 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.subset and not subsets:
         raise InputError(f"{config.path}: no subset {args.subset!r}")
     results = []
+    breakdown: dict = {}
     for subset in subsets:
         with tqdm(total=None, desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
                   disable=args.quiet) as bar:
             result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
         results.append(result)
         print(table(result))
+        if args.events:
+            breakdown[subset.name] = event_breakdown(result, read_events(subset))
+            print("by event type (frames inside events.json spans):")
+            for t, d in breakdown[subset.name].items():
+                rob = "-" if d["rob_2d"] is None else f"{d['rob_2d']:.3f}"
+                acc = "-" if d["acc_2d"] is None else f"{d['acc_2d']:.3f}"
+                print(f"  {t:<4} Rob 2D {rob:>6}  Acc 2D {acc:>6}  ({d['n_frames_rob']} frames)")
         for e in result.tracker_errors:
             print(f"error: {e}", file=sys.stderr)
     if args.json:
-        Path(args.json).write_text(json.dumps(to_json(results), indent=2) + "\n")
+        out = to_json(results)
+        for name, d in breakdown.items():
+            out[name]["events"] = d
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     return 3 if any(r.tracker_errors for r in results) else 0
 
 
@@ -116,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--tracker", default="csrt", help="built-in name or module:Class (default: csrt)")
     ev.add_argument("--subset", choices=("validation", "test"), help="default: every subset with is_to_evaluate")
     ev.add_argument("--json", type=Path, help="write the scores as JSON here")
+    ev.add_argument("--events", action="store_true", help="also break the scores down by event type (events.json)")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 

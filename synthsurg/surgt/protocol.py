@@ -131,6 +131,9 @@ class AnchorRun:
         self.fail_3d = False
         self.subsequence: list[m.Score] | None = None  # EAO entries, from the init frame on
         self.iou_list: list = []
+        self.iou_frames: list[int] = []  # the frame of each iou_list entry
+        self.counted_frames: list[int] = []  # frames in the robustness denominator (visible or excess)
+        self.success_frames: list[int] = []  # frames counted as 2D robust
         self.err_2d: list = []
         self.err_3d: list = []
         self.rob_frames_2d = 0
@@ -164,6 +167,7 @@ class AnchorRun:
             self._add_score(None, fc)
         else:
             self.n_visible_not_difficult += 1
+            self.counted_frames.append(fc)
             if self.fail_2d:
                 # quirk kept: after a 2D-only failure, a visible frame adds this 0 and the 0 below
                 self._add_score(0, fc)
@@ -175,11 +179,13 @@ class AnchorRun:
         if not g.visible:
             if (p_l is not None and g.box_left is None) or (p_r is not None and g.box_right is None):
                 self.n_excess += 1
+                self.counted_frames.append(fc)
             return
-        fail_2d, fail_3d, score = self._score(g, p_l, p_r)
+        fail_2d, fail_3d, score = self._score(g, p_l, p_r, fc)
         self._add_score(score, fc)
         if fail_2d:  # the misses that made the failure do not count in accuracy or error
             self.iou_list = self.iou_list[:-self.cfg.n_misses_allowed]
+            self.iou_frames = self.iou_frames[:-self.cfg.n_misses_allowed]
             self.err_2d = self.err_2d[:-self.cfg.n_misses_allowed]
             self.fail_2d = True
         if fail_3d:
@@ -190,7 +196,7 @@ class AnchorRun:
         if fc <= self.terminator:
             self.subsequence.append(score)
 
-    def _score(self, g: GTFrame, p_l: Box | None, p_r: Box | None) -> tuple[bool, bool, float]:
+    def _score(self, g: GTFrame, p_l: Box | None, p_r: Box | None, fc: int) -> tuple[bool, bool, float]:
         score = 0
         if p_l is not None and p_r is not None:
             if not self.fail_2d:
@@ -207,13 +213,16 @@ class AnchorRun:
                 i_l, i_r = m.iou(g.box_left, p_l), m.iou(g.box_right, p_r)
                 score = float(np.mean([i_l, i_r]))
                 self.iou_list.append(score)
+                self.iou_frames.append(fc)
                 if i_l > self.cfg.iou_threshold and i_r > self.cfg.iou_threshold:
                     self.rob_frames_2d += 1
+                    self.success_frames.append(fc)
                     self.miss_2d = 0
                 else:
                     self.miss_2d += 1
         else:
             self.iou_list.append(m.NO_PREDICTION)
+            self.iou_frames.append(fc)
             self.err_2d.append(m.NO_PREDICTION)
             self.err_3d.append(m.NO_PREDICTION)
             self.miss_2d += 1
@@ -221,9 +230,22 @@ class AnchorRun:
         n = self.cfg.n_misses_allowed
         return (not self.fail_2d and self.miss_2d == n), (not self.fail_3d and self.miss_3d == n), score
 
+    def records(self) -> FrameRecords:
+        return FrameRecords({f: v for f, v in zip(self.iou_frames, self.iou_list) if not isinstance(v, str)},
+                            frozenset(self.counted_frames), frozenset(self.success_frames))
+
     def stats(self) -> m.Stats:
         return m.anchor_stats(self.iou_list, self.err_2d, self.err_3d, self.rob_frames_2d, self.rob_frames_3d,
                               self.n_visible_not_difficult, self.n_excess)
+
+
+@dataclass(frozen=True)
+class FrameRecords:
+    """Which frames of one anchor counted how (for scores broken down by event type)."""
+
+    ious: dict[int, float]  # frame -> IoU, for the frames in the accuracy
+    counted: frozenset[int]  # frames in the robustness denominator
+    success: frozenset[int]  # frames counted as 2D robust
 
 
 @dataclass(frozen=True)
@@ -233,6 +255,7 @@ class KeypointResult:
     anchor_stats: tuple[m.Stats, ...]
     stats: m.Stats
     subsequences: tuple[tuple[m.Score, ...], ...]  # one per anchor whose tracker was initialised
+    records: tuple[FrameRecords, ...] = ()  # one per anchor
 
     @property
     def curve(self) -> list[m.Score]:
@@ -307,6 +330,7 @@ def evaluate_video(entry: VideoEntry, factory: TrackerFactory, cfg: ResultsConfi
         kp_results.append(KeypointResult(
             keypoint=k, anchors=tuple(r.anchor for r in rs), anchor_stats=a_stats, stats=m.merge_stats(a_stats),
             subsequences=tuple(tuple(r.subsequence) for r in rs if r.subsequence is not None),
+            records=tuple(r.records() for r in rs),
         ))
     return VideoResult(entry.case, entry.video, tuple(kp_results), m.merge_stats([k.stats for k in kp_results]),
                        tuple(errors), next_fc)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from synthsurg.surgt import metrics as m
-from synthsurg.surgt.format import DatasetConfig, Subset
+from synthsurg.surgt.format import EVENT_TYPES, DatasetConfig, Subset
 from synthsurg.surgt.protocol import VideoResult, evaluate_video
 from synthsurg.trackers.base import TrackerFactory
 
@@ -105,4 +105,36 @@ def to_json(results: list[SubsetResult]) -> dict:
                       for case, c in r.cases.items()}
         d["tracker_errors"] = r.tracker_errors
         out[r.name] = d
+    return out
+
+
+def event_breakdown(result: SubsetResult, events_by_video: dict[tuple[str, str], list[dict]]) -> dict[str, dict]:
+    """Scores restricted to the frames inside events of each type (SurgT event annotation layout):
+    rob_2d = robust frames / frames in the robustness denominator, acc_2d = mean IoU of the frames in
+    the accuracy, both over every anchor of the keypoint the event belongs to."""
+    totals = {t: [0, 0, 0.0, 0] for t in EVENT_TYPES}  # success, counted, iou sum, iou count
+    for v in result.videos:
+        for e in events_by_video.get((v.case, v.video), []):
+            kp = v.keypoints[e.get("keypoint", 0)]
+            frames = range(e["start_frame"], e["end_frame"] + 1)
+            t = totals.setdefault(e["type"], [0, 0, 0.0, 0])
+            for rec in kp.records:
+                t[0] += sum(f in rec.success for f in frames)
+                t[1] += sum(f in rec.counted for f in frames)
+                ious = [rec.ious[f] for f in frames if f in rec.ious]
+                t[2] += sum(ious)
+                t[3] += len(ious)
+    return {t: {"rob_2d": s / c if c else None, "acc_2d": i / n if n else None, "n_frames_rob": c, "n_frames_acc": n}
+            for t, (s, c, i, n) in totals.items()}
+
+
+def read_events(subset: Subset) -> dict[tuple[str, str], list[dict]]:
+    """events.json of each video folder that has one."""
+    import json
+
+    out = {}
+    for v in subset.videos:
+        path = v.path / "events.json"
+        if path.is_file():
+            out[(v.case, v.video)] = json.loads(path.read_text()).get("events", [])
     return out

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from synthsurg.surgt.format import EVENT_TYPES
+
 REASON_TYPES = {"occluded_tool": "i_o", "hidden": "i_o", "out_of_view": "o_f", "motion": "f", "highlight": "o"}
-TYPES = ("i_o", "o_f", "f", "d", "s", "o")
 SMOKE_EVENT = 0.3
 
 
@@ -45,7 +46,7 @@ def events(per_frame: Sequence[Sequence[set[str]]]) -> list[dict]:
     """per_frame[k][f]: the event types of keypoint k at frame f -> spans, sorted by keypoint, type, start."""
     out = []
     for k, frames in enumerate(per_frame):
-        for t in TYPES:
+        for t in EVENT_TYPES:
             for a, b in runs([t in types for types in frames]):
                 out.append({"type": t, "start_frame": a, "end_frame": b, "keypoint": k})
     return out
