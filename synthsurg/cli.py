@@ -118,6 +118,18 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 1 if failures else 0
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    from synthsurg.verify import verify
+
+    path = Path(args.path)
+    problems = verify(path.parent if path.is_file() else path)
+    for p in problems:
+        print(f"error: {p}", file=sys.stderr)
+    if not problems:
+        print(f"{args.path}: ok")
+    return 1 if problems else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="synthsurg", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -148,6 +160,10 @@ def main(argv: list[str] | None = None) -> int:
     sc.add_argument("--run", metavar="NAME", help="build and score one scenario (or all)")
     sc.add_argument("--out", type=Path, help="where --run writes the datasets")
     sc.set_defaults(func=cmd_scenarios)
+
+    vf = sub.add_parser("verify", help="self-checks of a generated dataset (checksums, GT consistency)")
+    vf.add_argument("path", type=Path, help="dataset folder")
+    vf.set_defaults(func=cmd_verify)
 
     from synthsurg.generate_cli import add_generate_parser
     add_generate_parser(sub)

@@ -85,3 +85,14 @@ def test_scores_by_event_type(tmp_path):
     assert ev["i_o"] == {"rob_2d": 0.0, "acc_2d": None, "n_frames_rob": 7, "n_frames_acc": 0}
     assert ev["d"] == {"rob_2d": 1.0, "acc_2d": 1.0, "n_frames_rob": 10, "n_frames_acc": 10}
     assert ev["s"]["n_frames_rob"] == 0
+
+
+def test_a_copied_dataset_reads_its_own_files(tiny_dataset, tmp_path):
+    import shutil
+
+    from synthsurg.surgt.format import read_config
+
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    test = [s for s in read_config(copy / "config.yaml").subsets if s.name == "test"][0]
+    assert all(str(v.path).startswith(str(copy)) for v in test.videos)

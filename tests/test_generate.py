@@ -146,3 +146,33 @@ def test_event_labels_match_the_exact_truth(generated):
             assert spans == hidden
             seen += len(spans)
     assert seen > 0  # the tool pass does hide keypoints in this dataset
+
+
+def test_verify_passes_and_catches_corruption(generated, tmp_path):
+    import shutil
+
+    from synthsurg.verify import verify
+
+    assert verify(generated) == []
+    bad = tmp_path / "bad"
+    shutil.copytree(generated, bad)
+    gt_file = bad / "test/case_1/2/gt_rectified_0.yaml"
+    lines = gt_file.read_text().splitlines()
+    f = next(i for i, line in enumerate(lines) if "null" not in line)
+    prefix, rest = lines[f].split("[[", 1)
+    u = int(rest.split(",")[0])
+    lines[f] = f"{prefix}[[{u + 3}," + rest.split(",", 1)[1]  # move the left box 3 px
+    gt_file.write_text("\n".join(lines) + "\n")
+    problems = verify(bad)
+    assert any("gt_rectified_0.yaml: sha256 differs" in p for p in problems)
+    assert any(p.startswith(f"case_1/2: keypoint 0, frame {f}: box not centred") for p in problems)
+    # a different calibration: the written Q no longer reconstructs the exact points
+    manifest = json.loads((bad / "manifest.json").read_text())
+    calib = bad / "test/case_2/1/calibration.yaml"
+    calib.write_text(calib.read_text().replace("-5.", "-6.", 1) if "-5." in calib.read_text()
+                     else calib.read_text().replace("e+00", "1e+00", 1))
+    manifest["files"] = {k: sha256_of(bad / k) for k in manifest["files"]}  # hide it from the checksums
+    (bad / "manifest.json").write_text(json.dumps(manifest))
+    problems = verify(bad)
+    assert any(p.startswith("case_2/1: keypoint 0, frame 0:") for p in problems), problems
+    assert main(["verify", str(bad)]) == 1 and main(["verify", str(generated)]) == 0

@@ -319,18 +319,20 @@ SUBSETS = ("validation", "test")
 
 
 def _resolve_data_root(config_path: Path, dir_value: str, subdir: str) -> Path:
-    """`dir` as the reference resolves it (absolute, or against the CWD), else against the config's folder.
+    """Where `dir` points: a relative one against the config's folder (then the CWD, as the reference
+    resolves it); an absolute one as it is, unless the config's own folder holds `subdir`.
 
-    Our writer stores an absolute `dir` so the reference tool, which resolves it against its own
-    working directory, finds the data; if the dataset was moved since, the config's folder is used.
+    Our writer stores an absolute `dir` so that the reference tool, which resolves it against its own
+    working directory, finds the data; a dataset copied or moved with its config.yaml is then found
+    beside the config, not at the place it was written.
     """
     d = Path(dir_value)
-    candidates = [d] if d.is_absolute() else [config_path.parent / d, Path.cwd() / d]
-    candidates.append(config_path.parent)
+    here = config_path.parent
+    candidates = [here / d, Path.cwd() / d] if not d.is_absolute() else [here, d]
     for c in candidates:
         if (c / subdir).is_dir():
             return c
-    return candidates[0]
+    return candidates[0] if not d.is_absolute() else d
 
 
 def read_config(path: Path) -> DatasetConfig:
