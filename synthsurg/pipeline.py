@@ -2,7 +2,8 @@
 
 Output layout (SurgT, as the benchmarking tool reads it):
   OUT/config.yaml  OUT/spec.yaml (the spec used, per case)  OUT/manifest.json (arguments, versions, sha256)
-  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv, events.json}
+  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv, events.json,
+                     tracks.npz with --tracks N}
 A video is rendered into OUT/test/case_C/.V.partial/ and renamed when complete, so a rerun skips
 finished videos and redoes unfinished ones.
 """
@@ -24,7 +25,7 @@ import numpy as np
 
 from synthsurg import __version__
 from synthsurg.errors import InputError
-from synthsurg.files import atomic_write_text, sha256_of
+from synthsurg.files import atomic_write_text, sha256_of, write_npz
 from synthsurg.rng import child_rng
 from synthsurg.spec import Plan, SceneSpec, load_plan, spec_to_dict
 from synthsurg.surgt import metrics
@@ -34,6 +35,7 @@ from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
 from synthsurg.truth.events import SMOKE_EVENT, events, frame_types
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
+from synthsurg.truth.tracks import sample_track_points, track_frame, tracks_arrays
 from synthsurg.video import BackgroundWriter, StereoVideoWriter
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import build_world
@@ -111,7 +113,7 @@ def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: S
 
 
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
-                 on_frame: Callable[[], None] = lambda: None) -> None:
+                 on_frame: Callable[[], None] = lambda: None, n_tracks: int = 0) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
     from synthsurg.render.optics import Endoscope, next_exposure
     from synthsurg.render.renderer import MitsubaRenderer
@@ -144,6 +146,9 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                                preset=v.x264_preset, channels="rgb")
     exposure = spec.light.exposure
     event_types: list[list[set[str]]] = [[] for _ in points]
+    track_points = sample_track_points(state, faces, rect, rig.width_px, rig.height_px, n_tracks,
+                                       child_rng(seed, "video", job.index, "tracks")) if n_tracks else []
+    track_frames = []
     with BackgroundWriter(writer, endoscope) as background:
         for f in range(v.n_frames):
             if f:
@@ -158,6 +163,9 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                 truth[k].append(kf)
             for k, types in enumerate(frame_event_types(state, points, faces, labels, spec, endoscope, rig)):
                 event_types[k].append(types)
+            if track_points:
+                track_frames.append(track_frame(state, track_points, faces, rect, rig.width_px, rig.height_px,
+                                                renderer.first_hits, spec.truth.occlusion_tolerance_mm))
             previous = labels
             on_frame()
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
@@ -168,6 +176,8 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                   for frames in truth]
     atomic_write_text(tmp / "events.json", json.dumps({"video_id": f"{job.case}/{job.video}", "anchors": kp_anchors,
                                                        "events": events(event_types)}, indent=1) + "\n")
+    if track_points:
+        write_npz(tmp / "tracks.npz", tracks_arrays(track_frames, track_points))
     write_calibration(tmp / "calibration.yaml", rig.calibration())
     atomic_write_text(tmp / "info.yaml", info_to_yaml(VideoInfo(v.stack, rig.width_px, rig.height_px, "video.mp4", names)))
     if final.exists():
@@ -270,7 +280,7 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
 
 
 def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: int = 1, per_case: int = 4,
-             variant: str = "auto", overwrite: bool = False, progress: bool = True) -> list[Job]:
+             variant: str = "auto", overwrite: bool = False, progress: bool = True, n_tracks: int = 0) -> list[Job]:
     """Render n videos (per_case to a case) into out, resuming a run made with the same arguments."""
     from tqdm import tqdm
 
@@ -279,11 +289,13 @@ def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: 
     for name, value in (("--n", n), ("--keypoints", n_keypoints), ("--videos-per-case", per_case)):
         if value < 1:
             raise InputError(f"{name} must be at least 1, got {value}")
+    if n_tracks < 0:
+        raise InputError(f"--tracks must be 0 or more, got {n_tracks}")
     all_jobs = jobs(n, per_case)
     specs = {j.case: plan.spec_for_case(seed, j.case_index) for j in all_jobs}
     used = {case: spec_to_dict(s) for case, s in specs.items()}
     run = {"seed": seed, "n": n, "keypoints": n_keypoints, "videos_per_case": per_case, "preset": plan.name,
-           "specs": used}
+           "tracks": n_tracks, "specs": used}
     prepare_output(out, run, overwrite)
     atomic_write_text(out / "spec.yaml", dump_yaml(used))
     todo = [j for j in all_jobs if not j.folder(out).is_dir()]
@@ -291,13 +303,13 @@ def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: 
               file=sys.stderr, desc=f"{len(todo)} of {n} videos") as bar:
         for job in todo:
             bar.set_postfix_str(f"{job.case}/{job.video} {specs[job.case].name}")
-            render_video(specs[job.case], seed, job, out, n_keypoints, variant, on_frame=bar.update)
+            render_video(specs[job.case], seed, job, out, n_keypoints, variant, on_frame=bar.update, n_tracks=n_tracks)
     write_dataset_files(out, plan, seed, all_jobs, run)
     return all_jobs
 
 
 def generate_from_args(args: argparse.Namespace) -> int:
-    generate(plan_from_args(args), args.out, args.n, args.seed, args.keypoints, args.videos_per_case, args.variant, args.overwrite,
-             progress=not args.quiet)
+    generate(plan_from_args(args), args.out, args.n, args.seed, args.keypoints, args.videos_per_case, args.variant,
+             args.overwrite, progress=not args.quiet, n_tracks=args.tracks)
     print(f"wrote {args.n} videos to {args.out} (evaluate: python -m synthsurg evaluate {args.out})")
     return 0

@@ -68,10 +68,10 @@ def test_q_reconstructs_the_simulated_point(generated):
 def test_same_seed_same_bytes(generated, tmp_path):
     again = tmp_path / "again"
     generate(tiny_spec(optics=ALL_OPTICS), again, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb",
-             progress=False)
+             progress=False, n_tracks=64)
     for a, b in zip(video_folders(generated), video_folders(again)):
         for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "calibration.yaml", "info.yaml",
-                     "video.mp4"):
+                     "events.json", "tracks.npz", "video.mp4"):
             assert (a / name).read_bytes() == (b / name).read_bytes(), name
     other = tmp_path / "other"
     generate(tiny_spec(), other, n=1, seed=8, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
@@ -176,3 +176,22 @@ def test_verify_passes_and_catches_corruption(generated, tmp_path):
     problems = verify(bad)
     assert any(p.startswith("case_2/1: keypoint 0, frame 0:") for p in problems), problems
     assert main(["verify", str(bad)]) == 1 and main(["verify", str(generated)]) == 0
+
+
+def test_point_tracks_are_rectified_and_triangulate(generated):
+    from synthsurg.truth.tracks import read_tracks
+
+    for folder in video_folders(generated):
+        t = read_tracks(folder)
+        assert t["points_left"].shape == (64, 24, 2) and t["occluded_right"].shape == (64, 24)
+        data = load_video(folder)
+        rect = stereo_rectify(data.calib, 160, 128)
+        vis = ~t["occluded_left"] & ~t["occluded_right"]
+        assert vis.mean() > 0.3
+        pl, pr = t["points_left"][vis], t["points_right"][vis]
+        assert np.abs(pl[:, 1] - pr[:, 1]).max() < 1e-3  # same row
+        baseline = -rect.p2[0, 3] / rect.p2[0, 0]
+        z = rect.p1[0, 0] * baseline / (pl[:, 0] - pr[:, 0])  # depth from disparity
+        assert np.allclose(z, t["depth_mm"][vis], rtol=1e-4)
+        outside = (t["points_left"][..., 0] < 0) | (t["points_left"][..., 0] > 159)
+        assert np.all(t["occluded_left"][outside])
