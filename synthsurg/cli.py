@@ -1,4 +1,7 @@
-"""Command line: `python -m synthsurg {generate, evaluate} ...`; bad input -> one line, exit 2."""
+"""Command line: `python -m synthsurg {generate, evaluate, stats, preview, scenarios, verify} ...`.
+
+Bad input: one line naming the file, field or frame, exit 2.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +11,7 @@ import sys
 from pathlib import Path
 
 from synthsurg.errors import InputError
+from synthsurg.files import atomic_write_text
 
 
 def _config_path(path: Path) -> Path:
@@ -22,7 +26,7 @@ def _config_path(path: Path) -> Path:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from synthsurg.surgt.format import read_config
+    from synthsurg.surgt.format import read_config, read_gt, read_info
     from synthsurg.surgt.report import evaluate_subset, event_breakdown, read_events, table, to_json
     from synthsurg.trackers import get_tracker
 
@@ -34,7 +38,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     results = []
     breakdown: dict = {}
     for subset in subsets:
-        with tqdm(total=None, desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
+        total = sum(len(read_gt(v.path / read_info(v.path / "info.yaml").name_ground_truth[0])) for v in subset.videos)
+        with tqdm(total=total, desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
                   disable=args.quiet) as bar:
             result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
         results.append(result)
@@ -52,7 +57,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         out = to_json(results)
         for name, d in breakdown.items():
             out[name]["events"] = d
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
     return 3 if any(r.tracker_errors for r in results) else 0
 
 
@@ -70,7 +75,7 @@ def cmd_stats(args: argparse.Namespace) -> int:
             print(stats_table(subset.name, per_case))
             out[subset.name] = {c: dataclasses.asdict(s) for c, s in per_case.items()}
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
     return 0
 
 
