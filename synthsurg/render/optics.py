@@ -48,16 +48,15 @@ def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.G
     return smoke_density(x, y, t_s, seed_rng)[..., None]
 
 
-def apply_effects(img: np.ndarray, spec: OpticsSpec, t_s: float, smoke_rng_seed: int,
-                  noise_rng: np.random.Generator, vignette: np.ndarray | None) -> np.ndarray:
-    """One 8-bit view -> the endoscope's 8-bit view (before the lens remap)."""
+def apply_effects(img: np.ndarray, spec: OpticsSpec, noise_rng: np.random.Generator, vignette: np.ndarray | None,
+                  haze: np.ndarray | None) -> np.ndarray:
+    """One 8-bit view -> the endoscope's 8-bit view (before the lens remap); haze: (H, W, 1) smoke density."""
     if not (spec.vignetting or spec.smoke or spec.noise_levels):
         return img
     x = img.astype(np.float32)
     if vignette is not None:
         x *= vignette
-    if spec.smoke:
-        haze = spec.smoke * smoke_layer(img.shape[1], img.shape[0], t_s, np.random.default_rng(smoke_rng_seed))
+    if haze is not None:
         x = x * (1 - haze) + 200.0 * haze  # bright grey, scattering the scope light
     if spec.noise_levels:
         # shot noise grows with the signal, read noise does not; std = noise_levels at mid grey (128)
@@ -103,7 +102,11 @@ class Endoscope:
     def __call__(self, item: tuple[int, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
         f, pair = item
         rng = self.noise_rng(f)
-        raw = [distort(apply_effects(img, self.spec, f / self.fps_hz, self.smoke_seed, rng, self.vignette), view)
+        haze = None
+        if self.spec.smoke:  # one layer for both views
+            h, w = pair[0].shape[:2]
+            haze = self.spec.smoke * smoke_layer(w, h, f / self.fps_hz, np.random.default_rng(self.smoke_seed))
+        raw = [distort(apply_effects(img, self.spec, rng, self.vignette, haze), view)
                for img, view in zip(pair, self.views)]
         frame = stack_stereo(*raw, self.stack)
         if self.spec.interlace:

@@ -30,9 +30,9 @@ def test_auto_exposure_steps_towards_target():
 
 def test_noise_std_at_mid_grey_and_effects_off_is_identity():
     img = np.full((200, 200, 3), 128, np.uint8)
-    out = apply_effects(img, OpticsSpec(noise_levels=4.0), 0.0, 0, np.random.default_rng(0), None)
+    out = apply_effects(img, OpticsSpec(noise_levels=4.0), np.random.default_rng(0), None, None)
     assert out.astype(float).mean() == pytest.approx(128, abs=0.1) and out.astype(float).std() == pytest.approx(4, rel=0.03)
-    assert apply_effects(img, OpticsSpec(), 0.0, 0, np.random.default_rng(0), None) is img
+    assert apply_effects(img, OpticsSpec(), np.random.default_rng(0), None, None) is img
 
 
 def test_smoke_density_in_range_and_drifts():
