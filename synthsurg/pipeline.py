@@ -95,7 +95,8 @@ def render_frame(renderer, world, f: int, exposure: float, motion_px: float) -> 
     return tuple((t / n + 0.5).astype(np.uint8) for t in total)  # type: ignore[return-value]
 
 
-def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: SceneSpec, endoscope, rig) -> list[set]:
+def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: SceneSpec, smoke_seed: int,
+                      width_px: int, height_px: int) -> list[set]:
     """Event types of each keypoint in this frame (see truth.events), from the simulation."""
     from synthsurg.render.optics import smoke_density
     from synthsurg.truth.keypoints import positions
@@ -106,8 +107,7 @@ def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: S
         deformed = any(np.hypot(x[k, 0] - cx, x[k, 1] - cy) < 2 * spec.motion.push_radius_mm
                        for cx, cy, _ in state.contacts)
         smoky = bool(spec.optics.smoke) and spec.optics.smoke * float(smoke_density(
-            kf.uv_left[0] / rig.width_px, kf.uv_left[1] / rig.height_px, state.t_s,
-            np.random.default_rng(endoscope.smoke_seed))) > SMOKE_EVENT
+            kf.uv_left[0] / width_px, kf.uv_left[1] / height_px, state.t_s, np.random.default_rng(smoke_seed))) > SMOKE_EVENT
         out.append(frame_types(kf.reasons, deformed, smoky))
     return out
 
@@ -161,7 +161,8 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             exposure = next_exposure(exposure, pair[0], spec.optics)
             for k, kf in enumerate(labels):
                 truth[k].append(kf)
-            for k, types in enumerate(frame_event_types(state, points, faces, labels, spec, endoscope, rig)):
+            for k, types in enumerate(frame_event_types(state, points, faces, labels, spec, endoscope.smoke_seed,
+                                                        rig.width_px, rig.height_px)):
                 event_types[k].append(types)
             if track_points:
                 track_frames.append(track_frame(state, track_points, faces, rect, rig.width_px, rig.height_px,
