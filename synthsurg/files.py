@@ -34,20 +34,42 @@ def sha256_of(path: Path) -> str:
     return h.hexdigest()
 
 
+class NpzStream:
+    """A compressed .npz written one array at a time (np.load reads it lazily), with fixed zip timestamps
+    so equal arrays give equal bytes. Used inside a folder that is renamed when complete."""
+
+    def __init__(self, path: Path):
+        import zipfile
+
+        self._zip = zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1)
+
+    def add(self, name: str, array) -> None:
+        import io
+        import zipfile
+
+        import numpy as np
+
+        data = io.BytesIO()
+        np.lib.format.write_array(data, np.asarray(array, order="C"), allow_pickle=False)
+        info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+        info.compress_type = zipfile.ZIP_DEFLATED
+        self._zip.writestr(info, data.getvalue(), compresslevel=1)
+
+    def close(self) -> None:
+        self._zip.close()
+
+    def __enter__(self) -> "NpzStream":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def write_npz(path: Path, arrays: dict) -> None:
-    """A compressed .npz (np.load reads it) with fixed zip timestamps, so equal arrays give equal bytes;
-    written atomically."""
-    import io
-    import zipfile
-
-    import numpy as np
-
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as z:
+    """A compressed, deterministic .npz (see NpzStream), written atomically."""
+    path = Path(path)
+    tmp = tmp_path_for(path)
+    with NpzStream(tmp) as z:
         for name, array in arrays.items():
-            data = io.BytesIO()
-            np.lib.format.write_array(data, np.ascontiguousarray(array), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            z.writestr(info, data.getvalue())
-    atomic_write_bytes(path, buf.getvalue())
+            z.add(name, array)
+    os.replace(tmp, path)

@@ -18,6 +18,8 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--videos-per-case", type=int, default=4, help="videos grouped per case (default 4, as SurgT)")
     p.add_argument("--keypoints", type=int, default=1, help="tracked keypoints per video (default 1)")
     p.add_argument("--tracks", type=int, default=0, help="also write N dense tissue point tracks per video (tracks.npz)")
+    p.add_argument("--dense", action="store_true",
+                   help="also write per-pixel depth, disparity, optical flow and tool masks per video (dense.npz)")
     p.add_argument("--variant", default="auto", help="Mitsuba variant: auto, llvm_ad_rgb, cuda_ad_rgb, scalar_rgb")
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -3,7 +3,7 @@
 Output layout (SurgT, as the benchmarking tool reads it):
   OUT/config.yaml  OUT/spec.yaml (the spec used, per case)  OUT/manifest.json (arguments, versions, sha256)
   OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv, events.json,
-                     tracks.npz with --tracks N}
+                     tracks.npz with --tracks N, dense.npz with --dense}
 A video is rendered into OUT/test/case_C/.V.partial/ and renamed when complete, so a rerun skips
 finished videos and redoes unfinished ones.
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 from synthsurg import __version__
 from synthsurg.errors import InputError
-from synthsurg.files import atomic_write_text, sha256_of, write_npz
+from synthsurg.files import NpzStream, atomic_write_text, sha256_of, write_npz
 from synthsurg.rng import child_rng
 from synthsurg.spec import Plan, SceneSpec, load_plan, spec_to_dict
 from synthsurg.surgt import metrics
@@ -33,6 +33,7 @@ from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_y
     read_info, write_calibration
 from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
+from synthsurg.truth import dense
 from synthsurg.truth.events import SMOKE_EVENT, events, frame_types
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
 from synthsurg.truth.tracks import sample_track_points, track_frame, tracks_arrays
@@ -113,7 +114,7 @@ def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: S
 
 
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
-                 on_frame: Callable[[], None] = lambda: None, n_tracks: int = 0) -> None:
+                 on_frame: Callable[[], None] = lambda: None, n_tracks: int = 0, with_dense: bool = False) -> None:
     """Render one video and write its SurgT folder atomically (a .partial folder, renamed at the end)."""
     from synthsurg.render.optics import Endoscope, next_exposure
     from synthsurg.render.renderer import MitsubaRenderer
@@ -149,13 +150,23 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     track_points = sample_track_points(state, faces, rect, rig.width_px, rig.height_px, n_tracks,
                                        child_rng(seed, "video", job.index, "tracks")) if n_tracks else []
     track_frames = []
+    dense_out = NpzStream(tmp / "dense.npz") if with_dense else None
+    all_faces = (faces, *(m.faces for m in world.tool_meshes))
+    rays = tuple(dense.rectified_rays_camera(rect, view) for view in range(2)) if with_dense else ()
+    earlier = following = None
     with BackgroundWriter(writer, endoscope) as background:
         for f in range(v.n_frames):
             if f:
-                state = world.state(f)
+                state = following if following is not None else world.state(f)
                 renderer.update(state)
             labels = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
                                  renderer.first_hits, previous)
+            if dense_out:
+                following = world.state(f + 1) if f + 1 < v.n_frames else None
+                hits = tuple(dense.cast(state, view, rays[view], renderer.surface_hits) for view in range(2))
+                for name, array in dense.dense_frame(earlier, state, following, hits, all_faces, rect).items():
+                    dense_out.add(f"{name}_{f:06d}", array)
+                earlier = state
             pair = render_frame(renderer, world, f, exposure, image_motion_px(labels, previous))
             background.put((f, pair))
             exposure = next_exposure(exposure, pair[0], spec.optics)
@@ -179,6 +190,11 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                                                        "events": events(event_types)}, indent=1) + "\n")
     if track_points:
         write_npz(tmp / "tracks.npz", tracks_arrays(track_frames, track_points))
+    if dense_out:
+        for name, value in (("focal_baseline_px_mm", dense.focal_baseline(rect)), ("n_frames", v.n_frames),
+                            ("width_px", rig.width_px), ("height_px", rig.height_px)):
+            dense_out.add(name, np.array(value))
+        dense_out.close()
     write_calibration(tmp / "calibration.yaml", rig.calibration())
     atomic_write_text(tmp / "info.yaml", info_to_yaml(VideoInfo(v.stack, rig.width_px, rig.height_px, "video.mp4", names)))
     if final.exists():
@@ -281,7 +297,8 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
 
 
 def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: int = 1, per_case: int = 4,
-             variant: str = "auto", overwrite: bool = False, progress: bool = True, n_tracks: int = 0) -> list[Job]:
+             variant: str = "auto", overwrite: bool = False, progress: bool = True, n_tracks: int = 0,
+             with_dense: bool = False) -> list[Job]:
     """Render n videos (per_case to a case) into out, resuming a run made with the same arguments."""
     from tqdm import tqdm
 
@@ -296,7 +313,7 @@ def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: 
     specs = {j.case: plan.spec_for_case(seed, j.case_index) for j in all_jobs}
     used = {case: spec_to_dict(s) for case, s in specs.items()}
     run = {"seed": seed, "n": n, "keypoints": n_keypoints, "videos_per_case": per_case, "preset": plan.name,
-           "tracks": n_tracks, "specs": used}
+           "tracks": n_tracks, "dense": with_dense, "specs": used}
     prepare_output(out, run, overwrite)
     atomic_write_text(out / "spec.yaml", dump_yaml(used))
     todo = [j for j in all_jobs if not j.folder(out).is_dir()]
@@ -304,13 +321,14 @@ def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: 
               file=sys.stderr, desc=f"{len(todo)} of {n} videos") as bar:
         for job in todo:
             bar.set_postfix_str(f"{job.case}/{job.video} {specs[job.case].name}")
-            render_video(specs[job.case], seed, job, out, n_keypoints, variant, on_frame=bar.update, n_tracks=n_tracks)
+            render_video(specs[job.case], seed, job, out, n_keypoints, variant, on_frame=bar.update, n_tracks=n_tracks,
+                         with_dense=with_dense)
     write_dataset_files(out, plan, seed, all_jobs, run)
     return all_jobs
 
 
 def generate_from_args(args: argparse.Namespace) -> int:
     generate(plan_from_args(args), args.out, args.n, args.seed, args.keypoints, args.videos_per_case, args.variant,
-             args.overwrite, progress=not args.quiet, n_tracks=args.tracks)
+             args.overwrite, progress=not args.quiet, n_tracks=args.tracks, with_dense=args.dense)
     print(f"wrote {args.n} videos to {args.out} (evaluate: python -m synthsurg evaluate {args.out})")
     return 0

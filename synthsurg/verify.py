@@ -8,6 +8,14 @@ Checks, per video and keypoint and frame:
   - rectified rows agree: v_left == v_right (the rig is rectified by the written calibration);
   - Q of the written calibration maps (u_left, v_left, u_left - u_right) to the exact 3D point;
   - events.json's i_o spans are the frames whose reasons name an occluding tool.
+With dense.npz (and tracks.npz), per frame:
+  - the forward flow at each track point seen in both frames (bilinear, between tissue pixels) is the
+    track's displacement, and the dense depth there is the track's depth;
+  - tracks agree with disparity: x_left - x_right = f * B / depth;
+  - the rendered images agree with the flow, forward and backward: warping the other rectified left
+    frame back by the GT flow (on tissue in both frames, away from tools, gain-matched, median
+    |difference|) fits no more than 5% worse than the same flow moved by one pixel in any direction
+    (not for interlaced videos, whose rows come from two frames, each at its own auto-exposure).
 The first disagreement of each kind is reported on one line naming the video and frame.
 """
 
@@ -16,6 +24,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import cv2 as cv
 import numpy as np
 
 from synthsurg.files import sha256_of
@@ -25,6 +34,11 @@ from synthsurg.surgt.rectify import stereo_rectify
 
 ROW_TOL_PX = 1e-6
 POINT_TOL_MM = 1e-5
+FLOW_TOL_PX = 0.1  # bilinear interpolation of the per-pixel flow between pixel centres
+DEPTH_TOL = 0.01  # relative, likewise
+DISPARITY_TOL_PX = 1e-3  # float32 storage of the track positions
+TOOL_MARGIN_PX = 4  # images are compared away from tools (interlacing and motion blur mix frames)
+FIT_MARGIN = 0.95  # a 1 px-moved flow must fit the images 5% better than the GT flow to count as a failure
 
 
 def _exact(path: Path) -> tuple[np.ndarray, list[str]]:
@@ -50,13 +64,15 @@ def verify(root: Path) -> list[str]:
         elif sha256_of(p) != digest:
             problems.append(f"{p}: sha256 differs from manifest.json")
     config = read_config(root / "config.yaml")
+    specs = json.loads((root / "run.json").read_text())["specs"] if (root / "run.json").is_file() else {}
     for subset in config.subsets:
         for entry in subset.videos:
-            problems += _verify_video(entry.path, f"{entry.case}/{entry.video}")
+            interlaced = bool(specs.get(entry.case, {}).get("optics", {}).get("interlace"))
+            problems += _verify_video(entry.path, f"{entry.case}/{entry.video}", interlaced)
     return problems
 
 
-def _verify_video(folder: Path, name: str) -> list[str]:
+def _verify_video(folder: Path, name: str, interlaced: bool) -> list[str]:
     data = load_video(folder)
     q = stereo_rectify(data.calib, data.info.width_px, data.info.height_px).q
     out = []
@@ -96,4 +112,108 @@ def _verify_video(folder: Path, name: str) -> list[str]:
             diff = sorted(frames ^ spans.get(k, set()))
             if diff:
                 out.append(f"{name}: keypoint {k}, frame {diff[0]}: events.json i_o spans disagree with gt_exact_{k}.csv")
+    if (folder / "dense.npz").is_file():
+        out += _verify_dense(folder, name, interlaced)
     return out
+
+
+def _bilinear(a: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    x, y = (pts[:, i].astype(np.float32).reshape(-1, 1) for i in (0, 1))
+    return cv.remap(a.astype(np.float32), x, y, cv.INTER_LINEAR, borderMode=cv.BORDER_CONSTANT,
+                    borderValue=(np.nan,) * 4).reshape(len(pts), *a.shape[2:])
+
+
+def _tissue_around(shape: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """The four pixels around each point (interpolation's support) all show tissue."""
+    h, w = shape.shape
+    j, i = np.floor(pts[:, 0]).astype(int), np.floor(pts[:, 1]).astype(int)
+    ok = (j >= 0) & (i >= 0) & (j + 1 < w) & (i + 1 < h)
+    j, i = np.clip(j, 0, w - 2), np.clip(i, 0, h - 2)
+    return ok & (shape[i, j] == 0) & (shape[i, j + 1] == 0) & (shape[i + 1, j] == 0) & (shape[i + 1, j + 1] == 0)
+
+
+def warp_residual(current: np.ndarray, other: np.ndarray, flow: np.ndarray, mask: np.ndarray) -> float:
+    """Median |current - g * other warped back by flow| over mask, with the gain g fitted (auto-exposure)."""
+    h, w = flow.shape[:2]
+    y, x = np.mgrid[0:h, 0:w].astype(np.float32)
+    f = np.nan_to_num(flow.astype(np.float32))
+    warped = cv.remap(other, x + f[..., 0], y + f[..., 1], cv.INTER_LINEAR)[mask]
+    a = current[mask]
+    return float(np.median(np.abs(np.dot(a, warped) / np.dot(warped, warped) * warped - a)))
+
+
+def flow_fits_images(current: np.ndarray, other: np.ndarray, flow: np.ndarray, shape: np.ndarray,
+                     shape_other: np.ndarray, clear: np.ndarray) -> tuple[float, float] | None:
+    """(residual under the flow, least residual under the flow moved by 1 px) over the tissue pixels of
+    `clear`, away from edges, whose flow lands on tissue in the other frame; None when under 5% of the view."""
+    h, w = shape.shape
+    y, x = np.mgrid[0:h, 0:w]
+    with np.errstate(invalid="ignore"):
+        tx, ty = np.rint(x + flow[..., 0]), np.rint(y + flow[..., 1])
+        inside = (tx >= 0) & (tx <= w - 1) & (ty >= 0) & (ty <= h - 1)
+    lands = np.zeros_like(inside)
+    lands[inside] = shape_other[ty[inside].astype(int), tx[inside].astype(int)] == 0
+    mask = cv.erode(((shape == 0) & lands & clear).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    if mask.mean() < 0.05:
+        return None
+    moved = min(warp_residual(current, other, flow + np.float32(o), mask) for o in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+    return warp_residual(current, other, flow, mask), moved
+
+
+def _verify_dense(folder: Path, name: str, interlaced: bool) -> list[str]:
+    from synthsurg.surgt.loader import iter_video
+    from synthsurg.truth.dense import DenseReader
+    from synthsurg.truth.tracks import read_tracks
+
+    out: list[str] = []
+
+    def fail(kind: str, f: int, text: str) -> None:
+        if not any(f" {kind} " in o for o in out):
+            out.append(f"{name}: frame {f}: {kind} {text}")
+
+    tracks = read_tracks(folder) if (folder / "tracks.npz").is_file() else None
+    grey = (cv.cvtColor(s.left, cv.COLOR_BGR2GRAY).astype(np.float32) for s in iter_video(folder))
+    near_tool = np.ones((2 * TOOL_MARGIN_PX + 1,) * 2, np.uint8)
+    with DenseReader(folder) as dense:
+        window: list = []  # (image, dense frame, pixels near a tool) of the last three frames
+        for f, current in enumerate(grey):
+            d = dense[f]
+            if tracks is not None:
+                _check_tracks(tracks, d, f, dense.focal_baseline_px_mm, fail)
+            window = [*window[-2:], (current, d, cv.dilate((d.shape_left != 0).astype(np.uint8), near_tool) > 0)]
+            if len(window) < 2 or interlaced:
+                continue
+            # an image may hold rows of the frame before (interlacing) or sub-frames (motion blur): keep
+            # clear of where tools were in any of the frames involved
+            clear = ~np.any([w[2] for w in window], axis=0)
+            (a, da, _), (b, db, _) = window[-2:]
+            for kind, fit, at in (
+                    ("forward flow", flow_fits_images(a, b, da.flow_forward, da.shape_left, db.shape_left, clear), f - 1),
+                    ("backward flow", flow_fits_images(b, a, db.flow_backward, db.shape_left, da.shape_left, clear), f)):
+                if fit and fit[1] < FIT_MARGIN * fit[0]:
+                    fail(kind, at, f"does not fit the images: moved by 1 px it fits better (median residual "
+                                   f"{fit[1]:.2f} < {fit[0]:.2f})")
+        if f + 1 != dense.n_frames:
+            out.append(f"{name}: dense.npz holds {dense.n_frames} frames, the video {f + 1}")
+    return out
+
+
+def _check_tracks(tracks: dict, d, f: int, focal_baseline: float, fail) -> None:
+    """The frame's dense maps against the point tracks (see the module docstring)."""
+    occluded, pts = tracks["occluded_left"], tracks["points_left"].astype(np.float64)
+    seen = ~occluded[:, f]
+    p, z = pts[seen, f], tracks["depth_mm"][seen, f]
+    if np.abs(p[:, 0] - tracks["points_right"][seen, f, 0] - focal_baseline / z).max(initial=0) > DISPARITY_TOL_PX:
+        fail("tracks", f, "disagree with disparity: x_left - x_right differs from f * B / depth")
+    ok = _tissue_around(d.shape_left, p)
+    if np.abs(_bilinear(d.depth_left, p[ok]) / z[ok] - 1).max(initial=0) > DEPTH_TOL:
+        fail("depth", f, "differs from the tracks' depth")
+    for kind, flow, g in (("forward flow", d.flow_forward, f + 1), ("backward flow", d.flow_backward, f - 1)):
+        if not 0 <= g < occluded.shape[1]:
+            continue
+        both = seen & ~occluded[:, g]
+        p, q = pts[both, f], pts[both, g]
+        ok = _tissue_around(d.shape_left, p)
+        err = np.linalg.norm(_bilinear(flow, p[ok]) - (q - p)[ok], axis=1).max(initial=0)
+        if err > FLOW_TOL_PX:
+            fail(kind, f, f"differs from the tracks by {err:.2f} px")

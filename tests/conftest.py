@@ -39,10 +39,10 @@ def tiny_spec(**sections):
 @pytest.fixture(scope="session")
 def generated(tmp_path_factory) -> Path:
     """A small generated dataset: 3 videos (2 cases), 2 keypoints each, distorted rigs, one tool pass,
-    every image-formation effect on, 64 point tracks."""
+    every image-formation effect on, 64 point tracks, dense maps."""
     from synthsurg.pipeline import generate
 
     out = tmp_path_factory.mktemp("gen") / "ds"
     generate(tiny_spec(optics=ALL_OPTICS), out, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb",
-             progress=False, n_tracks=64)
+             progress=False, n_tracks=64, with_dense=True)
     return out

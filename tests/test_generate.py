@@ -68,10 +68,10 @@ def test_q_reconstructs_the_simulated_point(generated):
 def test_same_seed_same_bytes(generated, tmp_path):
     again = tmp_path / "again"
     generate(tiny_spec(optics=ALL_OPTICS), again, n=3, seed=7, n_keypoints=2, per_case=2, variant="llvm_ad_rgb",
-             progress=False, n_tracks=64)
+             progress=False, n_tracks=64, with_dense=True)
     for a, b in zip(video_folders(generated), video_folders(again)):
         for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "calibration.yaml", "info.yaml",
-                     "events.json", "tracks.npz", "video.mp4"):
+                     "events.json", "tracks.npz", "dense.npz", "video.mp4"):
             assert (a / name).read_bytes() == (b / name).read_bytes(), name
     other = tmp_path / "other"
     generate(tiny_spec(), other, n=1, seed=8, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
@@ -195,3 +195,70 @@ def test_point_tracks_are_rectified_and_triangulate(generated):
         assert np.allclose(z, t["depth_mm"][vis], rtol=1e-4)
         outside = (t["points_left"][..., 0] < 0) | (t["points_left"][..., 0] > 159)
         assert np.all(t["occluded_left"][outside])
+
+
+def test_dense_maps_round_trip_and_agree_with_the_keypoints(generated):
+    from synthsurg.truth.dense import DenseReader
+
+    for folder in video_folders(generated):
+        rows = np.loadtxt(folder / "gt_exact_0.csv", delimiter=",", skiprows=2, usecols=(0, 1, 4, 5, 6, 7, 8, 9, 10))
+        with DenseReader(folder) as dense:
+            assert len(dense) == 24 and (dense.width_px, dense.height_px) == (160, 128)
+            first, last = dense[0], dense[23]
+            assert np.isnan(first.flow_backward).all() and np.isnan(last.flow_forward).all()
+            for f in range(23):
+                d = dense[f]
+                assert d.depth_left.shape == (128, 160) and d.flow_forward.shape == (128, 160, 2)
+                assert d.depth_left.dtype == np.float32 and d.shape_left.dtype == np.int8
+                # the keypoint's own pixel (nearest) shows tissue at about its depth, where it is visible
+                _, vis, ul, vl, ur, _, _, _, z = rows[f]
+                i, j = int(round(vl)), int(round(ul))
+                if vis:
+                    assert d.shape_left[i, j] == 0 and abs(d.depth_left[i, j] / z - 1) < 0.02
+                    assert abs(d.disparity_left[i, j] - (ul - ur)) < 0.05 * (ul - ur)
+            with pytest.raises(IndexError, match="frame 24"):
+                dense[24]
+
+
+def test_verify_catches_dense_maps_that_disagree(generated, tmp_path):
+    import shutil
+
+    from synthsurg.files import write_npz
+    from synthsurg.verify import verify
+
+    bad = tmp_path / "bad"
+    shutil.copytree(generated, bad)
+    path = bad / "test/case_1/1/dense.npz"
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["flow_forward_000010"] = arrays["flow_forward_000010"] + np.float32(1.5)  # 1.5 px off in x and y
+    arrays["depth_left_000004"] = arrays["depth_left_000004"] * np.float32(1.1)
+    write_npz(path, arrays)
+    manifest = json.loads((bad / "manifest.json").read_text())
+    manifest["files"] = {k: sha256_of(bad / k) for k in manifest["files"]}  # hide it from the checksums
+    (bad / "manifest.json").write_text(json.dumps(manifest))
+    problems = verify(bad)
+    assert any(p.startswith("case_1/1: frame 10: forward flow differs from the tracks") for p in problems), problems
+    assert "case_1/1: frame 4: depth differs from the tracks' depth" in problems
+
+
+def test_verify_catches_flow_that_does_not_fit_the_images(tmp_path):
+    """Without tracks (and without interlacing, which mixes frames), the rendered images alone catch a flow
+    moved by 1.5 px."""
+    from synthsurg.files import write_npz
+    from synthsurg.verify import verify
+
+    out = tmp_path / "ds"
+    generate(tiny_spec(optics={"noise_levels": 2.0, "auto_exposure": True}), out, n=1, seed=3,
+             variant="llvm_ad_rgb", progress=False, with_dense=True)
+    assert verify(out) == []
+    path = out / "test/case_1/1/dense.npz"
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["flow_backward_000012"] = arrays["flow_backward_000012"] + np.float32(1.5)
+    write_npz(path, arrays)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["files"] = {k: sha256_of(out / k) for k in manifest["files"]}
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    problems = verify(out)
+    assert len(problems) == 1 and problems[0].startswith("case_1/1: frame 12: backward flow does not fit the images"), problems

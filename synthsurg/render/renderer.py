@@ -151,18 +151,23 @@ class MitsubaRenderer:
         rays, _ = sensor.sample_ray(0.0, 0.5, sample, mi.Point2f(0.5, 0.5))
         return np.array(rays.o).T.reshape(-1, 3), np.array(rays.d).T.reshape(-1, 3)
 
-    def first_hits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance to the first surface along each ray (inf: none) and what it hit (0 tissue, i + 1 tool i, -1)."""
+    def surface_hits(self, origins: np.ndarray, directions: np.ndarray):
+        """First surface along each ray: (distance, inf for none; what, 0 tissue, i + 1 tool i, -1 none;
+        triangle index; its (u, v), the point being (1 - u - v) p0 + u p1 + v p2)."""
         mi = self.mi
         o = np.asarray(origins, np.float64)
         d = np.asarray(directions, np.float64)
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
         ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
-        si = self.scene.ray_intersect(ray)
-        t = np.array(si.t, np.float64)
+        pi = self.scene.ray_intersect_preliminary(ray)
+        t = np.array(pi.t, np.float64)
         what = np.full(len(t), -1, np.int64)
-        what[np.array(si.shape == self._tissue_ptr, bool)] = 0
+        what[np.array(pi.shape == self._tissue_ptr, bool)] = 0
         for i, ptr in enumerate(self._tool_ptrs):
-            what[np.array(si.shape == ptr, bool)] = i + 1
+            what[np.array(pi.shape == ptr, bool)] = i + 1
         t[what < 0] = np.inf
-        return t, what
+        return t, what, np.array(pi.prim_index, np.int64), np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
+
+    def first_hits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance to the first surface along each ray (inf: none) and what it hit (0 tissue, i + 1 tool i, -1)."""
+        return self.surface_hits(origins, directions)[:2]
