@@ -55,6 +55,10 @@ class NpzStream:
         info.compress_type = zipfile.ZIP_DEFLATED
         self._zip.writestr(info, data.getvalue(), compresslevel=1)
 
+    def write(self, arrays: dict) -> None:
+        for name, array in arrays.items():
+            self.add(name, array)
+
     def close(self) -> None:
         self._zip.close()
 
@@ -70,6 +74,5 @@ def write_npz(path: Path, arrays: dict) -> None:
     path = Path(path)
     tmp = tmp_path_for(path)
     with NpzStream(tmp) as z:
-        for name, array in arrays.items():
-            z.add(name, array)
+        z.write(arrays)
     os.replace(tmp, path)

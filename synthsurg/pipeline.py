@@ -150,7 +150,7 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     track_points = sample_track_points(state, faces, rect, rig.width_px, rig.height_px, n_tracks,
                                        child_rng(seed, "video", job.index, "tracks")) if n_tracks else []
     track_frames = []
-    dense_out = NpzStream(tmp / "dense.npz") if with_dense else None
+    dense_out = BackgroundWriter(NpzStream(tmp / "dense.npz")) if with_dense else None  # deflate on its own thread
     all_faces = (faces, *(m.faces for m in world.tool_meshes))
     rays = tuple(dense.rectified_rays_camera(rect, view) for view in range(2)) if with_dense else ()
     earlier = following = None
@@ -164,8 +164,8 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             if dense_out:
                 following = world.state(f + 1) if f + 1 < v.n_frames else None
                 hits = tuple(dense.cast(state, view, rays[view], renderer.surface_hits) for view in range(2))
-                for name, array in dense.dense_frame(earlier, state, following, hits, all_faces, rect).items():
-                    dense_out.add(f"{name}_{f:06d}", array)
+                dense_out.put({f"{name}_{f:06d}": array for name, array in
+                               dense.dense_frame(earlier, state, following, hits, all_faces, rect).items()})
                 earlier = state
             pair = render_frame(renderer, world, f, exposure, image_motion_px(labels, previous))
             background.put((f, pair))
@@ -191,9 +191,8 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     if track_points:
         write_npz(tmp / "tracks.npz", tracks_arrays(track_frames, track_points))
     if dense_out:
-        for name, value in (("focal_baseline_px_mm", dense.focal_baseline(rect)), ("n_frames", v.n_frames),
-                            ("width_px", rig.width_px), ("height_px", rig.height_px)):
-            dense_out.add(name, np.array(value))
+        dense_out.put({"focal_baseline_px_mm": np.array(dense.focal_baseline(rect)), "n_frames": np.array(v.n_frames),
+                       "width_px": np.array(rig.width_px), "height_px": np.array(rig.height_px)})
         dense_out.close()
     write_calibration(tmp / "calibration.yaml", rig.calibration())
     atomic_write_text(tmp / "info.yaml", info_to_yaml(VideoInfo(v.stack, rig.width_px, rig.height_px, "video.mp4", names)))

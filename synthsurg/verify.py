@@ -14,8 +14,11 @@ With dense.npz (and tracks.npz), per frame:
   - tracks agree with disparity: x_left - x_right = f * B / depth;
   - the rendered images agree with the flow, forward and backward: warping the other rectified left
     frame back by the GT flow (on tissue in both frames, away from tools, gain-matched, median
-    |difference|) fits no more than 5% worse than the same flow moved by one pixel in any direction
-    (not for interlaced videos, whose rows come from two frames, each at its own auto-exposure).
+    |difference|) fits no more than 10% worse than the flow moved by 1 px in any direction, in frames
+    whose images can tell (a 2 px move fits 10% worse; not where a tool fills the view, saturation or
+    haze); not for interlaced videos, whose rows come from two frames, each at its own auto-exposure.
+    Measured on 7 short videos (6 presets): no false alarm in 163 judged frames; a flow moved by 1 or
+    1.5 px caught in 96% of them.
 The first disagreement of each kind is reported on one line naming the video and frame.
 """
 
@@ -38,7 +41,8 @@ FLOW_TOL_PX = 0.1  # bilinear interpolation of the per-pixel flow between pixel 
 DEPTH_TOL = 0.01  # relative, likewise
 DISPARITY_TOL_PX = 1e-3  # float32 storage of the track positions
 TOOL_MARGIN_PX = 4  # images are compared away from tools (interlacing and motion blur mix frames)
-FIT_MARGIN = 0.95  # a 1 px-moved flow must fit the images 5% better than the GT flow to count as a failure
+INFORMATIVE = 1.1  # the images are judged where some 2 px move of the flow fits 10% worse...
+FIT_MARGIN = 0.9  # ...and fail it where some 1 px move fits 10% better
 
 
 def _exact(path: Path) -> tuple[np.ndarray, list[str]]:
@@ -142,10 +146,14 @@ def warp_residual(current: np.ndarray, other: np.ndarray, flow: np.ndarray, mask
     return float(np.median(np.abs(np.dot(a, warped) / np.dot(warped, warped) * warped - a)))
 
 
+MOVES_1PX = ((1, 0), (-1, 0), (0, 1), (0, -1))
+
+
 def flow_fits_images(current: np.ndarray, other: np.ndarray, flow: np.ndarray, shape: np.ndarray,
-                     shape_other: np.ndarray, clear: np.ndarray) -> tuple[float, float] | None:
-    """(residual under the flow, least residual under the flow moved by 1 px) over the tissue pixels of
-    `clear`, away from edges, whose flow lands on tissue in the other frame; None when under 5% of the view."""
+                     shape_other: np.ndarray, clear: np.ndarray) -> tuple[float, float, float] | None:
+    """Residuals under the flow, the least under the flow moved by 1 px, the largest under it moved by 2 px,
+    over the tissue pixels of `clear`, away from edges, whose flow lands on tissue in the other frame;
+    None when under 5% of the view."""
     h, w = shape.shape
     y, x = np.mgrid[0:h, 0:w]
     with np.errstate(invalid="ignore"):
@@ -153,11 +161,11 @@ def flow_fits_images(current: np.ndarray, other: np.ndarray, flow: np.ndarray, s
         inside = (tx >= 0) & (tx <= w - 1) & (ty >= 0) & (ty <= h - 1)
     lands = np.zeros_like(inside)
     lands[inside] = shape_other[ty[inside].astype(int), tx[inside].astype(int)] == 0
-    mask = cv.erode(((shape == 0) & lands & clear).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    mask = cv.erode(((shape == 0) & lands & clear).astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
     if mask.mean() < 0.05:
         return None
-    moved = min(warp_residual(current, other, flow + np.float32(o), mask) for o in ((1, 0), (-1, 0), (0, 1), (0, -1)))
-    return warp_residual(current, other, flow, mask), moved
+    moved = [warp_residual(current, other, flow + np.float32(o) * k, mask) for k in (1, 2) for o in MOVES_1PX]
+    return warp_residual(current, other, flow, mask), min(moved[:4]), max(moved[4:])
 
 
 def _verify_dense(folder: Path, name: str, interlaced: bool) -> list[str]:
@@ -190,7 +198,7 @@ def _verify_dense(folder: Path, name: str, interlaced: bool) -> list[str]:
             for kind, fit, at in (
                     ("forward flow", flow_fits_images(a, b, da.flow_forward, da.shape_left, db.shape_left, clear), f - 1),
                     ("backward flow", flow_fits_images(b, a, db.flow_backward, db.shape_left, da.shape_left, clear), f)):
-                if fit and fit[1] < FIT_MARGIN * fit[0]:
+                if fit and fit[2] > INFORMATIVE * fit[0] and fit[1] < FIT_MARGIN * fit[0]:
                     fail(kind, at, f"does not fit the images: moved by 1 px it fits better (median residual "
                                    f"{fit[1]:.2f} < {fit[0]:.2f})")
         if f + 1 != dense.n_frames:

@@ -96,11 +96,11 @@ class StereoVideoWriter:
 
 
 class BackgroundWriter:
-    """Feeds a StereoVideoWriter from a worker thread: `prepare(item) -> frame` and the encoding of
-    frame i overlap the rendering of frame i + 1. Frames keep their order; an error in the worker
-    is raised again by put() or close()."""
+    """Feeds a writer (a StereoVideoWriter, or anything with write() and close()) from a worker thread:
+    `prepare(item) -> frame` and the encoding of frame i overlap the rendering of frame i + 1. Frames
+    keep their order; an error in the worker is raised again by put() or close()."""
 
-    def __init__(self, writer: StereoVideoWriter, prepare, depth: int = 2):
+    def __init__(self, writer, prepare=lambda item: item, depth: int = 2):
         import queue
         import threading
 

@@ -154,12 +154,15 @@ class MitsubaRenderer:
     def surface_hits(self, origins: np.ndarray, directions: np.ndarray):
         """First surface along each ray: (distance, inf for none; what, 0 tissue, i + 1 tool i, -1 none;
         triangle index; its (u, v), the point being (1 - u - v) p0 + u p1 + v p2)."""
+        import drjit as dr
+
         mi = self.mi
         o = np.asarray(origins, np.float64)
         d = np.asarray(directions, np.float64)
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
         ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
         pi = self.scene.ray_intersect_preliminary(ray)
+        dr.eval(pi)  # once: each read below would otherwise trace the rays again
         t = np.array(pi.t, np.float64)
         what = np.full(len(t), -1, np.int64)
         what[np.array(pi.shape == self._tissue_ptr, bool)] = 0

@@ -1,5 +1,7 @@
 """Training-data access: (left, right, ground truth) frames or clips of a SurgT-format dataset, with
-the rectification applied (the frame the GT boxes live in). Memory is bounded by the clip length."""
+the rectification applied (the frame the GT boxes live in). Memory is bounded by the clip length.
+clip_arrays stacks a clip (and its dense maps, where the video has dense.npz) for training code;
+synthsurg.surgt.torch_data wraps it as a PyTorch Dataset."""
 
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ class StereoSample:
     left: np.ndarray  # BGR uint8 (H, W, 3), rectified
     right: np.ndarray
     gt: tuple[GTFrame, ...]  # per keypoint
+    folder: Path | None = None  # the video folder it came from
 
 
 def iter_video(path: Path, rectify: bool = True, start: int = 0) -> Iterator[StereoSample]:
@@ -35,7 +38,7 @@ def iter_video(path: Path, rectify: bool = True, start: int = 0) -> Iterator[Ste
             continue
         views = split_stereo(frame, info.video_stack, info.width_px, info.height_px)
         left, right = rect(*views) if rect else (views[0].copy(), views[1].copy())
-        yield StereoSample(f, left, right, tuple(g[f] for g in data.gt))
+        yield StereoSample(f, left, right, tuple(g[f] for g in data.gt), Path(path))
 
 
 def iter_clips(path: Path, length: int, stride: int = 1, rectify: bool = True) -> Iterator[list[StereoSample]]:
@@ -77,3 +80,32 @@ class ClipIndex:
             if len(clip) == self.length:
                 break
         return clip
+
+
+DENSE_FIELDS = ("depth_left", "depth_right", "shape_left", "shape_right", "flow_forward", "flow_backward")
+
+
+def _boxes(gts: list[GTFrame | None], side: str) -> np.ndarray:
+    return np.array([getattr(g, side) if g is not None and getattr(g, side) is not None else (np.nan,) * 4
+                     for g in gts], np.float32)
+
+
+def clip_arrays(clip: list[StereoSample], with_dense: bool = True) -> dict[str, np.ndarray]:
+    """A clip as stacked arrays (T frames, K keypoints): left, right uint8 (T, H, W, 3) RGB, rectified;
+    boxes_left, boxes_right float32 (T, K, 4) (x, y, w, h px; NaN where not visible); visible, difficult
+    bool (T, K); frame int64 (T,). With with_dense and a dense.npz beside the video: the dense fields
+    (see synthsurg.truth.dense) stacked over the clip, e.g. flow_forward float32 (T, H, W, 2)."""
+    out = {"frame": np.array([s.frame for s in clip], np.int64),
+           "left": np.stack([s.left[..., ::-1] for s in clip]), "right": np.stack([s.right[..., ::-1] for s in clip]),
+           "visible": np.array([[g.visible for g in s.gt] for s in clip], bool),
+           "difficult": np.array([[g.difficult for g in s.gt] for s in clip], bool)}
+    out["boxes_left"] = np.stack([_boxes(list(s.gt), "box_left") for s in clip])
+    out["boxes_right"] = np.stack([_boxes(list(s.gt), "box_right") for s in clip])
+    if with_dense and clip and clip[0].folder is not None and (clip[0].folder / "dense.npz").is_file():
+        from synthsurg.truth.dense import DenseReader
+
+        with DenseReader(clip[0].folder) as dense:
+            frames = [dense[s.frame] for s in clip]
+        for name in DENSE_FIELDS:
+            out[name] = np.stack([getattr(d, name) for d in frames])
+    return out

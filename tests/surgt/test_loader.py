@@ -25,3 +25,21 @@ def test_clips_slide_and_index(tiny_dataset):
     assert len(index) == 3 * 3  # three 30-frame videos, clips at 0, 10, 20
     clip = index[4]
     assert [s.frame for s in clip] == list(range(10, 20)) and len(clip[0].gt) == 2  # case_1/2 has 2 keypoints
+
+
+def test_clip_arrays_stack_views_boxes_and_flags(tiny_dataset):
+    from synthsurg.surgt.loader import clip_arrays
+    from synthsurg.surgt.toy import DISPARITY_PX
+
+    folder = tiny_dataset / "test" / "case_1" / "2"  # keypoint 0 is not visible in 12..14, keypoint 1 difficult in 3..5
+    clip = list(iter_video(folder))[10:16]
+    a = clip_arrays(clip)
+    assert a["left"].shape == (6, 48, 64, 3) and a["left"].dtype == np.uint8
+    assert np.array_equal(a["left"][0], clip[0].left[..., ::-1])  # RGB
+    assert a["boxes_left"].shape == (6, 2, 4) and list(a["frame"]) == list(range(10, 16))
+    assert a["visible"][:, 0].tolist() == [True, True, False, False, False, True]
+    assert np.isnan(a["boxes_left"][2:5, 0]).all() and not a["difficult"].any()
+    # the toy point moves 1 px right per frame from u = 20, its right box DISPARITY_PX to the left
+    assert a["boxes_left"][0, 0].tolist() == [30, 14, 12, 12]
+    assert a["boxes_right"][5, 0].tolist() == [35 - DISPARITY_PX, 14, 12, 12]
+    assert "flow_forward" not in a  # no dense.npz in the toy dataset
