@@ -44,9 +44,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
         results.append(result)
         print(table(result))
-        if args.events:
-            breakdown[subset.name] = event_breakdown(result, read_events(subset))
-            print("by event type (frames inside events.json spans):")
+        if args.events is not None:
+            breakdown[subset.name] = event_breakdown(result, read_events(subset, Path(args.events) if args.events else None))
+            print(f"by event type (frames inside the events of {args.events or 'events_K.json'}):")
             for t, d in breakdown[subset.name].items():
                 rob = "-" if d["rob_2d"] is None else f"{d['rob_2d']:.3f}"
                 acc = "-" if d["acc_2d"] is None else f"{d['acc_2d']:.3f}"
@@ -144,7 +144,9 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--tracker", default="csrt", help="built-in name or module:Class (default: csrt)")
     ev.add_argument("--subset", choices=("validation", "test"), help="default: every subset with is_to_evaluate")
     ev.add_argument("--json", type=Path, help="write the scores as JSON here")
-    ev.add_argument("--events", action="store_true", help="also break the scores down by event type (events.json)")
+    ev.add_argument("--events", nargs="?", const="", metavar="ANNOTATIONS",
+                    help="also break the scores down by event type: events_K.json beside the GT, or the annotations "
+                         "folder of the SurgT event annotations (<Subset>/case_C_V_events.json)")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 

@@ -2,7 +2,7 @@
 
 Output layout (SurgT, as the benchmarking tool reads it):
   OUT/config.yaml  OUT/spec.yaml (the spec used, per case)  OUT/manifest.json (arguments, versions, sha256)
-  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv, events.json,
+  OUT/test/case_C/V/{video.mp4, info.yaml, calibration.yaml, gt_rectified_K.yaml, gt_exact_K.csv, events_K.json,
                      tracks.npz with --tracks N, dense.npz with --dense}
 A video is rendered into OUT/test/case_C/.V.partial/ and renamed when complete, so a rerun skips
 finished videos and redoes unfinished ones.
@@ -34,7 +34,7 @@ from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_y
 from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
 from synthsurg.truth import dense
-from synthsurg.truth.events import SMOKE_EVENT, events, frame_types
+from synthsurg.truth.events import SMOKE_EVENT, annotation, frame_types
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
 from synthsurg.truth.tracks import sample_track_points, track_frame, tracks_arrays
 from synthsurg.video import BackgroundWriter, StereoVideoWriter
@@ -184,10 +184,10 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     for k, (name, frames) in enumerate(zip(names, truth)):
         atomic_write_text(tmp / name, gt_to_yaml([kf.gt() for kf in frames]))
         atomic_write_text(tmp / f"gt_exact_{k}.csv", exact_csv(frames, k, points[k]))
-    kp_anchors = [anchors([kf.gt() for kf in frames], rig.width_px, rig.height_px, spec.truth.anchor_spacing_frames)
-                  for frames in truth]
-    atomic_write_text(tmp / "events.json", json.dumps({"video_id": f"{job.case}/{job.video}", "anchors": kp_anchors,
-                                                       "events": events(event_types)}, indent=1) + "\n")
+    for k, frames in enumerate(truth):
+        a = anchors([kf.gt() for kf in frames], rig.width_px, rig.height_px, spec.truth.anchor_spacing_frames)
+        atomic_write_text(tmp / f"events_{k}.json", json.dumps(annotation(f"{job.case}_{job.video}", a, event_types[k]),
+                                                               indent=1) + "\n")
     if track_points:
         write_npz(tmp / "tracks.npz", tracks_arrays(track_frames, track_points))
     if dense_out:

@@ -7,7 +7,7 @@ Checks, per video and keypoint and frame:
     is centred on the rounded exact pixel;
   - rectified rows agree: v_left == v_right (the rig is rectified by the written calibration);
   - Q of the written calibration maps (u_left, v_left, u_left - u_right) to the exact 3D point;
-  - events.json's i_o spans are the frames whose reasons name an occluding tool.
+  - events_K.json's i_o spans are the frames whose reasons name an occluding tool.
 With dense.npz (and tracks.npz), per frame:
   - the forward flow at each track point seen in both frames (bilinear, between tissue pixels) is the
     track's displacement, and the dense depth there is the track's depth;
@@ -106,16 +106,15 @@ def _verify_video(folder: Path, name: str, interlaced: bool) -> list[str]:
                                            or g.box_left[1] + g.box_left[3] // 2 != round(vl)):
                 out.append(f"{name}: keypoint {k}, frame {f}: box not centred on the exact pixel")
                 break
-    events_path = folder / "events.json"
-    if events_path.is_file():
-        spans: dict[int, set[int]] = {}
-        for e in json.loads(events_path.read_text())["events"]:
-            if e["type"] == "i_o":
-                spans.setdefault(e.get("keypoint", 0), set()).update(range(e["start_frame"], e["end_frame"] + 1))
-        for k, frames in occluded.items():
-            diff = sorted(frames ^ spans.get(k, set()))
-            if diff:
-                out.append(f"{name}: keypoint {k}, frame {diff[0]}: events.json i_o spans disagree with gt_exact_{k}.csv")
+    for k, frames in occluded.items():
+        events_path = folder / f"events_{k}.json"
+        if not events_path.is_file():
+            continue
+        spans = {f for e in json.loads(events_path.read_text())["events"] if e["type"] == "i_o"
+                 for f in range(e["start_frame"], e["end_frame"] + 1)}
+        diff = sorted(frames ^ spans)
+        if diff:
+            out.append(f"{name}: keypoint {k}, frame {diff[0]}: events_{k}.json i_o spans disagree with gt_exact_{k}.csv")
     if (folder / "dense.npz").is_file():
         out += _verify_dense(folder, name, interlaced)
     return out

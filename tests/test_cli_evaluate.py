@@ -75,16 +75,22 @@ def test_missing_dataset(tmp_path, capsys):
 def test_scores_by_event_type(tmp_path):
     gt = moving_gt(40, invisible=range(20, 27))
     root = write_dataset(tmp_path / "ds", {("case_1", "1"): ([gt], [[0]])}, width_px=96)
-    (root / "test/case_1/1/events.json").write_text(json.dumps({"video_id": "case_1/1", "anchors": [[0]], "events": [
-        {"type": "i_o", "start_frame": 20, "end_frame": 26, "keypoint": 0},
-        {"type": "d", "start_frame": 30, "end_frame": 39, "keypoint": 0}]}))
-    out = tmp_path / "s.json"
-    assert main(["evaluate", str(root), "--tracker", "oracle-hold", "--events", "--json", str(out), "--quiet"]) == 0
-    ev = json.loads(out.read_text())["test"]["events"]
-    # hidden frames: the holding oracle predicts on all 7, each an excess frame, none a success; no IoU there
-    assert ev["i_o"] == {"rob_2d": 0.0, "acc_2d": None, "n_frames_rob": 7, "n_frames_acc": 0}
-    assert ev["d"] == {"rob_2d": 1.0, "acc_2d": 1.0, "n_frames_rob": 10, "n_frames_acc": 10}
-    assert ev["s"]["n_frames_rob"] == 0
+    events = {"video_id": "case_1_1", "dataset": "SurgT", "anchors": [0], "events": [
+        {"type": "i_o", "start_frame": 20, "end_frame": 26},
+        {"type": "d", "start_frame": 30, "end_frame": 39}]}
+    (root / "test/case_1/1/events_0.json").write_text(json.dumps(events))
+    # the same file where the SurgT event annotations keep it
+    (tmp_path / "annotations/Test").mkdir(parents=True)
+    (tmp_path / "annotations/Test/case_1_1_events.json").write_text(json.dumps(events))
+    for where in ([], [str(tmp_path / "annotations")]):
+        out = tmp_path / "s.json"
+        assert main(["evaluate", str(root), "--tracker", "oracle-hold", "--events", *where, "--json", str(out),
+                     "--quiet"]) == 0
+        ev = json.loads(out.read_text())["test"]["events"]
+        # hidden frames: the holding oracle predicts on all 7, each an excess frame, none a success; no IoU there
+        assert ev["i_o"] == {"rob_2d": 0.0, "acc_2d": None, "n_frames_rob": 7, "n_frames_acc": 0}
+        assert ev["d"] == {"rob_2d": 1.0, "acc_2d": 1.0, "n_frames_rob": 10, "n_frames_acc": 10}
+        assert ev["s"]["n_frames_rob"] == 0
 
 
 def test_a_copied_dataset_reads_its_own_files(tiny_dataset, tmp_path):

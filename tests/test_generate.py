@@ -71,7 +71,7 @@ def test_same_seed_same_bytes(generated, tmp_path):
              progress=False, n_tracks=64, with_dense=True)
     for a, b in zip(video_folders(generated), video_folders(again)):
         for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "calibration.yaml", "info.yaml",
-                     "events.json", "tracks.npz", "dense.npz", "video.mp4"):
+                     "events_0.json", "events_1.json", "tracks.npz", "dense.npz", "video.mp4"):
             assert (a / name).read_bytes() == (b / name).read_bytes(), name
     other = tmp_path / "other"
     generate(tiny_spec(), other, n=1, seed=8, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
@@ -133,16 +133,15 @@ def test_motion_blur_changes_pixels_not_truth(tmp_path):
 def test_event_labels_match_the_exact_truth(generated):
     seen = 0
     for folder in video_folders(generated):
-        ev = json.loads((folder / "events.json").read_text())
-        assert ev["video_id"] == f"{folder.parent.name}/{folder.name}"
         cfg_anchors = [v.anchors for s in read_config(generated / "config.yaml").subsets for v in s.videos
                        if v.path == folder][0]
-        assert [tuple(a) for a in ev["anchors"]] == list(cfg_anchors)
         for k in (0, 1):
+            ev = json.loads((folder / f"events_{k}.json").read_text())
+            assert ev["video_id"] == f"{folder.parent.name}_{folder.name}" and ev["dataset"] == "synthsurg"
+            assert tuple(ev["anchors"]) == cfg_anchors[k]
             reasons = [line.split(",")[3] for line in (folder / f"gt_exact_{k}.csv").read_text().splitlines()[2:]]
             hidden = {f for f, r in enumerate(reasons) if "occluded_tool" in r or "hidden" in r}
-            spans = {f for e in ev["events"] if e["type"] == "i_o" and e["keypoint"] == k
-                     for f in range(e["start_frame"], e["end_frame"] + 1)}
+            spans = {f for e in ev["events"] if e["type"] == "i_o" for f in range(e["start_frame"], e["end_frame"] + 1)}
             assert spans == hidden
             seen += len(spans)
     assert seen > 0  # the tool pass does hide keypoints in this dataset

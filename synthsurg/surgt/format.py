@@ -28,9 +28,9 @@ from synthsurg.errors import InputError
 Box = tuple[float, float, float, float]  # (u, v, width, height), rectified pixels, top-left origin
 
 STACKS = ("horizontal", "vertical")
-# event types of the SurgT event annotations: instrument occlusion, out of frame, fast movement,
-# deformation, smoke, other (e.g. a specular highlight)
-EVENT_TYPES = ("i_o", "o_f", "f", "d", "s", "o")
+# event types of the SurgT event annotations: instrument, gauze, needle and organ occlusion, out of frame,
+# fast movement, deformation, smoke, other (e.g. a specular highlight, low light)
+EVENT_TYPES = ("i_o", "g_o", "n_o", "o_o", "o_f", "f", "d", "s", "o")
 
 
 class _TupleSafeLoader(yaml.SafeLoader):

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
+
+from synthsurg.errors import InputError
 
 from synthsurg.surgt import metrics as m
 from synthsurg.surgt.format import EVENT_TYPES, DatasetConfig, Subset
@@ -108,33 +111,51 @@ def to_json(results: list[SubsetResult]) -> dict:
     return out
 
 
-def event_breakdown(result: SubsetResult, events_by_video: dict[tuple[str, str], list[dict]]) -> dict[str, dict]:
+EventMap = dict[tuple[str, str, int], list[dict]]  # (case, video, keypoint) -> events
+
+
+def event_breakdown(result: SubsetResult, events: EventMap) -> dict[str, dict]:
     """Scores restricted to the frames inside events of each type (SurgT event annotation layout):
     rob_2d = robust frames / frames in the robustness denominator, acc_2d = mean IoU of the frames in
-    the accuracy, both over every anchor of the keypoint the event belongs to."""
+    the accuracy, both over every anchor of the keypoint the events belong to."""
     totals = {t: [0, 0, 0.0, 0] for t in EVENT_TYPES}  # success, counted, iou sum, iou count
     for v in result.videos:
-        for e in events_by_video.get((v.case, v.video), []):
-            kp = v.keypoints[e.get("keypoint", 0)]
-            frames = range(e["start_frame"], e["end_frame"] + 1)
-            t = totals.setdefault(e["type"], [0, 0, 0.0, 0])
-            for rec in kp.records:
-                t[0] += sum(f in rec.success for f in frames)
-                t[1] += sum(f in rec.counted for f in frames)
-                ious = [rec.ious[f] for f in frames if f in rec.ious]
-                t[2] += sum(ious)
-                t[3] += len(ious)
+        for (case, video, k), spans in events.items():
+            if (case, video) != (v.case, v.video) or k >= len(v.keypoints):
+                continue
+            kp = v.keypoints[k]
+            for e in spans:
+                _add_event(totals, kp, e)
     return {t: {"rob_2d": s / c if c else None, "acc_2d": i / n if n else None, "n_frames_rob": c, "n_frames_acc": n}
             for t, (s, c, i, n) in totals.items()}
 
 
-def read_events(subset: Subset) -> dict[tuple[str, str], list[dict]]:
-    """events.json of each video folder that has one."""
+def _add_event(totals: dict, kp, e: dict) -> None:
+    frames = range(e["start_frame"], e["end_frame"] + 1)
+    t = totals.setdefault(e["type"], [0, 0, 0.0, 0])
+    for rec in kp.records:
+        t[0] += sum(f in rec.success for f in frames)
+        t[1] += sum(f in rec.counted for f in frames)
+        ious = [rec.ious[f] for f in frames if f in rec.ious]
+        t[2] += sum(ious)
+        t[3] += len(ious)
+
+
+def read_events(subset: Subset, annotations: Path | None = None) -> EventMap:
+    """The events of each keypoint: events_K.json in the video folders (written here), or, from an
+    annotations folder of the SurgT event annotations, <Subset>/case_C_V_events.json (keypoint 0)."""
     import json
 
     out = {}
     for v in subset.videos:
-        path = v.path / "events.json"
-        if path.is_file():
-            out[(v.case, v.video)] = json.loads(path.read_text()).get("events", [])
+        if annotations is None:
+            files = {int(p.stem.split("_")[1]): p for p in v.path.glob("events_*.json")}
+        else:
+            files = {0: Path(annotations) / subset.name.capitalize() / f"{v.case}_{v.video}_events.json"}
+        for k, path in files.items():
+            if path.is_file():
+                try:
+                    out[(v.case, v.video, k)] = json.loads(path.read_text())["events"]
+                except (ValueError, KeyError) as e:
+                    raise InputError(f"{path}: not an event annotation file ({e})") from None
     return out

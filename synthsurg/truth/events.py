@@ -1,9 +1,12 @@
-"""Event labels per video, in the layout of the SurgT event annotations, derived from the simulation.
+"""Event labels per keypoint, in the layout of the SurgT event annotations
+(BrunoSil22/SurgT-Challenge-Event-Annotations, annotations/<Subset>/case_C_V_events.json), derived
+from the simulation.
 
-{"video_id": "case_1/1", "anchors": [[...] per keypoint], "events": [{"type", "start_frame",
-"end_frame", "keypoint"}]}: frames zero-based, end_frame inclusive; "keypoint" is ours (SurgT videos
-have one keypoint). Types, per keypoint and frame:
+events_K.json beside gt_rectified_K.yaml: {"video_id": "case_C_V", "dataset": "synthsurg",
+"anchors": [frames], "events": [{"type", "start_frame", "end_frame"}]}; frames zero-based,
+end_frame inclusive, events may overlap. Types, per frame:
   i_o  instrument occlusion: a tool hides the keypoint, or most of its 2.5 mm patch
+  o_o  organ occlusion: tissue (a fold, the organ's own curvature) hides the keypoint
   o_f  out of frame: the keypoint is outside a rectified view (or behind a camera)
   f    fast movement: image motion above the difficulty threshold
   d    deformation: a tool tip presses the tissue within 2 push radii of the keypoint
@@ -17,7 +20,8 @@ from typing import Sequence
 
 from synthsurg.surgt.format import EVENT_TYPES
 
-REASON_TYPES = {"occluded_tool": "i_o", "hidden": "i_o", "out_of_view": "o_f", "motion": "f", "highlight": "o"}
+REASON_TYPES = {"occluded_tool": "i_o", "hidden": "i_o", "occluded_tissue": "o_o", "out_of_view": "o_f", "motion": "f",
+                "highlight": "o"}
 SMOKE_EVENT = 0.3
 
 
@@ -42,11 +46,12 @@ def frame_types(reasons: str, deformed: bool, smoky: bool) -> set[str]:
     return types
 
 
-def events(per_frame: Sequence[Sequence[set[str]]]) -> list[dict]:
-    """per_frame[k][f]: the event types of keypoint k at frame f -> spans, sorted by keypoint, type, start."""
-    out = []
-    for k, frames in enumerate(per_frame):
-        for t in EVENT_TYPES:
-            for a, b in runs([t in types for types in frames]):
-                out.append({"type": t, "start_frame": a, "end_frame": b, "keypoint": k})
-    return out
+def events(per_frame: Sequence[set[str]]) -> list[dict]:
+    """per_frame[f]: the event types of one keypoint at frame f -> spans, sorted by type, then start."""
+    return [{"type": t, "start_frame": a, "end_frame": b}
+            for t in EVENT_TYPES for a, b in runs([t in types for types in per_frame])]
+
+
+def annotation(video_id: str, anchors: list[int], per_frame: Sequence[set[str]]) -> dict:
+    """One keypoint's events_K.json."""
+    return {"video_id": video_id, "dataset": "synthsurg", "anchors": list(anchors), "events": events(per_frame)}

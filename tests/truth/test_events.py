@@ -1,6 +1,6 @@
 """Event spans from per-frame flags."""
 
-from synthsurg.truth.events import events, frame_types, runs
+from synthsurg.truth.events import annotation, frame_types, runs
 
 
 def test_runs_are_inclusive_and_zero_based():
@@ -12,10 +12,12 @@ def test_types_from_reasons_and_events_layout():
     assert frame_types("occluded_tool", False, False) == {"i_o"}
     assert frame_types("out_of_view+occluded_tool", True, True) == {"o_f", "i_o", "d", "s"}
     assert frame_types("motion+highlight", False, False) == {"f", "o"}
-    per_frame = [[set(), {"i_o"}, {"i_o", "d"}, set()], [{"o_f"}, set(), set(), {"o_f"}]]
-    assert events(per_frame) == [
-        {"type": "i_o", "start_frame": 1, "end_frame": 2, "keypoint": 0},
-        {"type": "d", "start_frame": 2, "end_frame": 2, "keypoint": 0},
-        {"type": "o_f", "start_frame": 0, "end_frame": 0, "keypoint": 1},
-        {"type": "o_f", "start_frame": 3, "end_frame": 3, "keypoint": 1},
-    ]
+    assert frame_types("occluded_tissue", False, False) == {"o_o"}
+    per_frame = [{"o_f"}, {"i_o"}, {"i_o", "d", "o_f"}, set()]
+    assert annotation("case_1_2", [0, 50], per_frame) == {
+        "video_id": "case_1_2", "dataset": "synthsurg", "anchors": [0, 50], "events": [
+            {"type": "i_o", "start_frame": 1, "end_frame": 2},
+            {"type": "o_f", "start_frame": 0, "end_frame": 0},
+            {"type": "o_f", "start_frame": 2, "end_frame": 2},
+            {"type": "d", "start_frame": 2, "end_frame": 2},
+        ]}
