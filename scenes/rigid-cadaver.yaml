@@ -1,9 +1,9 @@
 # SCARED-like: rigid porcine cadaver abdomen, no deformation, no instruments in view; a robotic
 # camera moving between views (SurgT validation case 1, test cases 1-2). Native 1280x1024 at 25 Hz.
 video: {width_px: 1280, height_px: 1024, fps_hz: 25, n_frames: 750, spp: 2}
-tissue: {texture_px: 2048, dome_mm: [6, 14], bumps: 9, roughness: [0.18, 0.28]}
+tissue: {texture: abdomen, dome_mm: [6, 14], bumps: 9, roughness: [0.15, 0.35]}
 motion: {rigid: true}
-tools: {count: 0}
-camera: {path: robotic, distance_mm: [55, 85], move_s: [1.5, 3.0], hold_s: [1.0, 3.0], move_mm: [8, 18],
-         zoom_mm: [-12, 12]}
+tools: {passes_per_min: 0}
+camera: {path: robotic, distance_mm: [50, 100], move_s: [1.0, 2.0], hold_s: [0.5, 2.0], move_mm: [20, 40],
+         zoom_mm: [-25, 25]}
 optics: {vignetting: 0.35, noise_levels: 1.5}

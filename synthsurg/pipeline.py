@@ -34,7 +34,7 @@ from synthsurg.surgt.format import VideoInfo, config_to_yaml, dump_yaml, gt_to_y
 from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
 from synthsurg.truth import dense
-from synthsurg.truth.events import SMOKE_EVENT, annotation, frame_types
+from synthsurg.truth.events import annotation, frame_types
 from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
 from synthsurg.truth.tracks import sample_track_points, track_frame, tracks_arrays
 from synthsurg.video import BackgroundWriter, StereoVideoWriter
@@ -96,20 +96,32 @@ def render_frame(renderer, world, f: int, exposure: float, motion_px: float) -> 
     return tuple((t / n + 0.5).astype(np.uint8) for t in total)  # type: ignore[return-value]
 
 
-def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: SceneSpec, smoke_seed: int,
-                      width_px: int, height_px: int) -> list[set]:
+def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: SceneSpec) -> list[set]:
     """Event types of each keypoint in this frame (see truth.events), from the simulation."""
-    from synthsurg.render.optics import smoke_density
     from synthsurg.truth.keypoints import positions
 
     x = positions(points, faces, state.tissue_mm)
+    return [frame_types(kf.reasons, any(np.hypot(x[k, 0] - cx, x[k, 1] - cy) < 2 * spec.motion.push_radius_mm
+                                        for cx, cy, _ in state.contacts))
+            for k, kf in enumerate(labels)]
+
+
+def smoke_difficulty(labels: list[KeypointFrame], t_s: float, spec: SceneSpec, smoke_seed: int, width_px: int,
+                     height_px: int) -> list[KeypointFrame]:
+    """Visible keypoints behind haze denser than truth.difficult_smoke become difficult (reason smoke)."""
+    import dataclasses
+
+    from synthsurg.render.optics import smoke_density
+
+    if not spec.optics.smoke:
+        return labels
     out = []
-    for k, kf in enumerate(labels):
-        deformed = any(np.hypot(x[k, 0] - cx, x[k, 1] - cy) < 2 * spec.motion.push_radius_mm
-                       for cx, cy, _ in state.contacts)
-        smoky = bool(spec.optics.smoke) and spec.optics.smoke * float(smoke_density(
-            kf.uv_left[0] / width_px, kf.uv_left[1] / height_px, state.t_s, np.random.default_rng(smoke_seed))) > SMOKE_EVENT
-        out.append(frame_types(kf.reasons, deformed, smoky))
+    for kf in labels:
+        haze = spec.optics.smoke * float(smoke_density(kf.uv_left[0] / width_px, kf.uv_left[1] / height_px, t_s,
+                                                       np.random.default_rng(smoke_seed)))
+        if kf.visible and haze > spec.truth.difficult_smoke:
+            kf = dataclasses.replace(kf, difficult=True, reasons="+".join(filter(None, (kf.reasons, "smoke"))))
+        out.append(kf)
     return out
 
 
@@ -133,7 +145,8 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     state = world.state(0)
     renderer.update(state)
     points = choose_keypoints(state, faces, world.tissue.uv, world.texture, rect, rig.width_px, rig.height_px,
-                              spec.truth, renderer.first_hits, n_keypoints, child_rng(seed, "video", job.index, "keypoints"))
+                              spec.truth, renderer.first_hits, n_keypoints, child_rng(seed, "video", job.index, "keypoints"),
+                              near_mm=world.target_mm if world.passes else None)
     if len(points) < n_keypoints:
         raise InputError(f"video {job.case}/{job.video}: found {len(points)} of {n_keypoints} keypoints on visible "
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
@@ -159,8 +172,9 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             if f:
                 state = following if following is not None else world.state(f)
                 renderer.update(state)
-            labels = label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
-                                 renderer.first_hits, previous)
+            labels = smoke_difficulty(label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
+                                                  renderer.first_hits, previous),
+                                      state.t_s, spec, endoscope.smoke_seed, rig.width_px, rig.height_px)
             if dense_out:
                 following = world.state(f + 1) if f + 1 < v.n_frames else None
                 hits = tuple(dense.cast(state, view, rays[view], renderer.surface_hits) for view in range(2))
@@ -172,8 +186,7 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             exposure = next_exposure(exposure, pair[0], spec.optics)
             for k, kf in enumerate(labels):
                 truth[k].append(kf)
-            for k, types in enumerate(frame_event_types(state, points, faces, labels, spec, endoscope.smoke_seed,
-                                                        rig.width_px, rig.height_px)):
+            for k, types in enumerate(frame_event_types(state, points, faces, labels, spec)):
                 event_types[k].append(types)
             if track_points:
                 track_frames.append(track_frame(state, track_points, faces, rect, rig.width_px, rig.height_px,

@@ -19,6 +19,7 @@ from synthsurg.errors import InputError
 Range = tuple[float, float]
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
+TEXTURES_DIR = SCENES_DIR.parent / "textures"
 
 
 def _f(default, lo=None, hi=None, doc=""):
@@ -50,39 +51,50 @@ class RigSpec:
 
 @dataclass(frozen=True)
 class TissueSpec:
-    size_mm: float = _f(140.0, 10, 1000)
-    grid: int = _f(160, 8, 1024, "vertices per side")
+    size_mm: float = _f(200.0, 10, 1000, "side of the tissue patch (the camera should not see its edge)")
+    grid: int = _f(180, 8, 1024, "vertices per side")
     dome_mm: Range = _f((4.0, 12.0), 0, 100, "organ-like curvature over the patch")
     bumps: int = _f(7, 0, 100)
     bump_height_mm: Range = _f((-6.0, 8.0), -50, 50)
     bump_radius_mm: Range = _f((6.0, 20.0), 0.5, 200)
-    folds: int = _f(1, 0, 10, "sets of parallel folds")
+    folds: int = _f(0, 0, 10, "sets of parallel folds")
     fold_amp_mm: Range = _f((0.3, 1.2), 0, 20)
     fold_period_mm: Range = _f((10.0, 25.0), 1, 200)
-    texture_px: int = _f(1024, 32, 8192, "texture size; it covers the whole patch once")
-    roughness: Range = _f((0.12, 0.22), 0.01, 1, "specular roughness (alpha): low = wet, sharp highlights")
-    vessels: int = _f(14, 0, 200)
+    texture: str = _f("procedural", doc="procedural (drawn per video) | a library texture in textures/ (kidney, ...)")
+    palette: str = _f("abdomen", doc="colours of a procedural texture: abdomen | kidney | heart | liver")
+    texture_px: int = _f(1024, 32, 8192, "procedural texture size")
+    texture_mm: float = _f(70.0, 1, 10000, "size of one (tiling) texture on the tissue; placed per video at a "
+                           "random offset and rotation")
+    roughness: Range = _f((0.08, 0.30), 0.01, 1, "specular roughness (alpha) under the wet film, and of dry tissue")
+    bump_mm: float = _f(0.08, 0, 10, "relief of the bump map")
 
 
 @dataclass(frozen=True)
 class MotionSpec:
     rigid: bool = _f(False, doc="no deformation at all (cadaver)")
     breathing_hz: Range = _f((0.2, 0.3), 0, 5)
-    breathing_mm: Range = _f((1.5, 4.0), 0, 50)
+    breathing_mm: Range = _f((1.5, 4.0), 0, 50, "rise and fall of the surface")
+    breathing_slide_mm: Range = _f((0.5, 2.0), 0, 50, "the organ sliding sideways with the diaphragm")
     heartbeat_hz: Range = _f((1.0, 1.5), 0, 5)
-    heartbeat_mm: Range = _f((0.0, 0.8), 0, 20)
-    push_mm: Range = _f((1.0, 3.0), 0, 20, "dent where a tool tip touches")
+    heartbeat_mm: Range = _f((0.0, 0.8), 0, 20, "systolic bulge of the surface")
+    heartbeat_lateral_mm: Range = _f((0.0, 0.3), 0, 20, "systolic contraction towards the heart's centre, with a "
+                                     "half as large twist")
     push_radius_mm: float = _f(7.0, 0.5, 100)
 
 
 @dataclass(frozen=True)
 class ToolsSpec:
-    count: int = _f(1, 0, 4, "instrument passes per video")
+    passes_per_min: Range = _f((4.0, 8.0), 0, 120, "instrument passes over the target per minute of video")
     kind: str = _f("grasper", doc="grasper | probe | mixed")
     shaft_radius_mm: float = _f(2.5, 0.5, 10)
     pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
     height_mm: Range = _f((3.0, 12.0), 0, 100, "tip height over the target while passing")
+    offset_mm: Range = _f((0.0, 3.0), 0, 200, "closest approach of the tip's path to the target, sideways")
     touch_fraction: float = _f(0.5, 0, 1, "share of passes that touch and push the tissue")
+    push_mm: Range = _f((1.0, 2.5), 0, 20, "how deep a touching tip presses below the rest surface")
+    elevation_deg: Range = _f((15.0, 35.0), 0, 89, "shaft angle over the tissue (trocars sit at the side)")
+    sweep_deg: Range = _f((60.0, 120.0), 0, 180, "angle between the shaft (seen from above) and its sweep: 90 "
+                          "crosses the target broadside, briefly; 0 trails the shaft along the path, over it")
 
 
 @dataclass(frozen=True)
@@ -131,6 +143,8 @@ class TruthSpec:
     difficult_motion_px: float = _f(12.0, 0, 1e6, "image motion per frame (rectified left) above which a human can't label")
     difficult_hidden_fraction: float = _f(0.5, 0, 1, "share of the sphere's surface patch hidden by tools")
     difficult_highlight_deg: float = _f(2.0, 0, 90, "normal within this angle of the mirror direction to the scope: saturated highlight")
+    difficult_smoke: float = _f(0.15, 0, 1, "smoke haze in front of the keypoint (share of its light replaced) above "
+                                "which it is difficult")
 
 
 @dataclass(frozen=True)
@@ -149,6 +163,7 @@ class SceneSpec:
 
 _CHOICES = {("video", "stack"): ("horizontal", "vertical"),
             ("video", "x264_preset"): ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"), ("tools", "kind"): ("grasper", "probe", "mixed"),
+            ("tissue", "palette"): ("abdomen", "kidney", "heart", "liver"),
             ("camera", "path"): ("static", "robotic", "handheld")}
 
 
@@ -214,6 +229,11 @@ def _convert(hint, value, key: str, source: str):
 
 def spec_from_dict(raw: dict, source: str = "spec") -> SceneSpec:
     spec = _build(SceneSpec, raw, "", source)
+    texture = spec.tissue.texture
+    if texture != "procedural" and not (TEXTURES_DIR / f"{texture}_albedo.png").is_file():
+        known = sorted(p.name.rsplit("_", 1)[0] for p in TEXTURES_DIR.glob("*_albedo.png"))
+        raise InputError(f"{source}: tissue.texture = {texture!r}: not in {TEXTURES_DIR} "
+                         f"(procedural, {', '.join(known)})")
     v = spec.video
     if v.width_px % 2 or v.height_px % 2:
         raise InputError(f"{source}: video.width_px and video.height_px must be even for H.264 (yuv420p), "

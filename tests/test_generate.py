@@ -261,3 +261,15 @@ def test_verify_catches_flow_that_does_not_fit_the_images(tmp_path):
     (out / "manifest.json").write_text(json.dumps(manifest))
     problems = verify(out)
     assert len(problems) == 1 and problems[0].startswith("case_1/1: frame 12: backward flow does not fit the images"), problems
+
+
+def test_dense_smoke_makes_visible_keypoints_difficult():
+    from synthsurg.pipeline import smoke_difficulty
+    from synthsurg.truth.labels import KeypointFrame
+
+    seen = KeypointFrame((10.0, 10.0), (5.0, 10.0), (0.0, 0.0, 50.0), True, False, "", (5, 5, 10, 10), (0, 5, 10, 10))
+    hidden = KeypointFrame((10.0, 10.0), (5.0, 10.0), (0.0, 0.0, 50.0), False, False, "occluded_tool", None, None)
+    thick = tiny_spec(optics={"smoke": 1.0}, truth={"difficult_smoke": 0.0})
+    out = smoke_difficulty([seen, hidden], 0.0, thick, 1, 160, 128)
+    assert out[0].difficult and out[0].reasons == "smoke" and out[1] == hidden  # any haze counts; hidden stays hidden
+    assert smoke_difficulty([seen], 0.0, tiny_spec(), 1, 160, 128) == [seen]  # no smoke in the spec

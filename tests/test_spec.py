@@ -19,6 +19,8 @@ from synthsurg.spec import SCENES_DIR, load_plan, load_preset, spec_from_dict, s
     ({"camera": {"path": "drone"}}, "camera.path must be one of static, robotic, handheld"),
     ({"motion": {"rigid": "yes"}}, "motion.rigid = 'yes' is not a valid bool"),
     ({"tools": 3}, "tools must be a mapping"),
+    ({"tissue": {"texture": "marble"}}, "tissue.texture = 'marble': not in"),
+    ({"tissue": {"palette": "bone"}}, "tissue.palette must be one of abdomen, kidney, heart, liver"),
 ])
 def test_bad_specs(raw, needle):
     with pytest.raises(InputError) as e:

@@ -52,13 +52,8 @@ class MitsubaRenderer:
                            "cutoff_angle": light.cutoff_deg, "beam_width": 0.6 * light.cutoff_deg}}
         for name, view in zip(SENSORS, views):
             scene[name] = self._sensor(view.k_render)
-        tex = mi.Bitmap(world.texture)
         scene[TISSUE] = self._meshes[TISSUE]
-        scene[TISSUE].set_bsdf(mi.load_dict({
-            "type": "roughplastic", "distribution": "ggx", "alpha": world.roughness, "int_ior": 1.38,
-            "nonlinear": True,
-            "diffuse_reflectance": {"type": "bitmap", "bitmap": tex, "filter_type": "bilinear", "raw": False},
-        }))
+        scene[TISSUE].set_bsdf(self._tissue_bsdf())
         for i in range(len(world.tool_meshes)):
             m = self._meshes[tool_key(i)]
             # dark brushed metal: rough enough that the scope light alone shows its shape; dark, since it
@@ -71,6 +66,25 @@ class MitsubaRenderer:
         self._tissue_ptr = mi.ShapePtr(self._meshes[TISSUE])
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
+
+    def _tissue_bsdf(self):
+        """Wet tissue: a plastic-like BSDF (water's film over a diffuse layer) blended per texel between a
+        smooth wet and a rougher dry one by the roughness map, under the bump map's relief."""
+        mi, maps, spec = self.mi, self.world.maps, self.world.spec.tissue
+
+        def plastic(alpha: float) -> dict:
+            return {"type": "roughplastic", "distribution": "ggx", "alpha": alpha, "int_ior": 1.38, "nonlinear": True,
+                    "diffuse_reflectance": {"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
+                                            "raw": False}}
+
+        def grey(img: np.ndarray, scale: float = 1.0) -> dict:
+            return {"type": "bitmap", "bitmap": mi.Bitmap((img.astype(np.float32) * (scale / 255))[..., None]), "raw": True}
+
+        bsdf = {"type": "blendbsdf", "weight": grey(maps.roughness), "bsdf_0": plastic(spec.roughness[0]),
+                "bsdf_1": plastic(spec.roughness[1])}
+        if spec.bump_mm:
+            bsdf = {"type": "bumpmap", "arbitrary": grey(maps.bump, spec.bump_mm), "bsdf": bsdf}
+        return mi.load_dict(bsdf)
 
     def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
         mi = self.mi

@@ -10,7 +10,7 @@ end_frame inclusive, events may overlap. Types, per frame:
   o_f  out of frame: the keypoint is outside a rectified view (or behind a camera)
   f    fast movement: image motion above the difficulty threshold
   d    deformation: a tool tip presses the tissue within 2 push radii of the keypoint
-  s    smoke: the haze in front of the keypoint is denser than SMOKE_EVENT
+  s    smoke: the haze in front of the keypoint makes it difficult (truth.difficult_smoke)
   o    other: a saturated specular highlight on the keypoint
 """
 
@@ -21,8 +21,7 @@ from typing import Sequence
 from synthsurg.surgt.format import EVENT_TYPES
 
 REASON_TYPES = {"occluded_tool": "i_o", "hidden": "i_o", "occluded_tissue": "o_o", "out_of_view": "o_f", "motion": "f",
-                "highlight": "o"}
-SMOKE_EVENT = 0.3
+                "smoke": "s", "highlight": "o"}
 
 
 def runs(flags: Sequence[bool]) -> list[tuple[int, int]]:
@@ -37,12 +36,10 @@ def runs(flags: Sequence[bool]) -> list[tuple[int, int]]:
     return out
 
 
-def frame_types(reasons: str, deformed: bool, smoky: bool) -> set[str]:
+def frame_types(reasons: str, deformed: bool) -> set[str]:
     types = {REASON_TYPES[r] for r in reasons.split("+") if r in REASON_TYPES}
     if deformed:
         types.add("d")
-    if smoky:
-        types.add("s")
     return types
 
 

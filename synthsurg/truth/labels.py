@@ -41,7 +41,8 @@ class KeypointFrame:
     point_rect_mm: tuple[float, float, float]
     visible: bool
     difficult: bool
-    reasons: str  # why not visible or difficult: out_of_view, occluded_tool, occluded_tissue, back_facing, motion, hidden, highlight
+    reasons: str  # why not visible or difficult: out_of_view, occluded_tool, occluded_tissue, back_facing, motion, hidden,
+    # highlight; smoke (the pipeline's, from the haze)
     box_left: tuple[int, int, int, int] | None
     box_right: tuple[int, int, int, int] | None
 
@@ -118,17 +119,23 @@ def _hidden_fraction(x: np.ndarray, n: np.ndarray, centres: np.ndarray, first_hi
 
 def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, texture: np.ndarray, rect: Rectification,
                      width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
-                     rng: np.random.Generator, n_candidates: int = 300) -> list[MaterialPoint]:
-    """n material points on visible, well-textured tissue near the middle of the first frame."""
+                     rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
+                     near_radius_mm: float = 8.0) -> list[MaterialPoint]:
+    """n material points on visible, well-textured tissue near the middle of the first frame, and within
+    near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there."""
     import cv2 as cv
 
     from synthsurg.truth.keypoints import pick_keypoints
 
     x_face = state.tissue_mm[faces].mean(axis=1)
     _, uv_l, _, front = to_rectified(x_face, state.world_from_left, rect)
-    central = front & (np.abs(uv_l[:, 0] - width_px / 2) < 0.3 * width_px) & \
-        (np.abs(uv_l[:, 1] - height_px / 2) < 0.3 * height_px)
+    # near where the camera looks, which is where the instruments work
+    central = front & (np.abs(uv_l[:, 0] - width_px / 2) < 0.2 * width_px) & \
+        (np.abs(uv_l[:, 1] - height_px / 2) < 0.25 * height_px)
     pool = np.flatnonzero(central)
+    if near_mm is not None:
+        close = np.flatnonzero(central & (np.linalg.norm(x_face[:, :2] - near_mm[:2], axis=1) < near_radius_mm))
+        pool = close if len(close) >= 4 * n else pool
     if len(pool) == 0:
         return []
     picked = rng.choice(pool, size=min(n_candidates, len(pool)), replace=False)
@@ -140,7 +147,7 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     win = max(3, texture.shape[0] // 48) | 1
     mean = cv.blur(grey, (win, win))
     std = np.sqrt(np.maximum(cv.blur(grey * grey, (win, win)) - mean * mean, 0))
-    pts_uv = np.einsum("kj,kjd->kd", bary, uv[faces[picked]])
+    pts_uv = np.einsum("kj,kjd->kd", bary, uv[faces[picked]]) % 1.0  # the texture repeats
     tex_h, tex_w = grey.shape
     jj = np.clip((pts_uv[:, 0] * (tex_w - 1)).round().astype(int), 0, tex_w - 1)
     ii = np.clip(((1 - pts_uv[:, 1]) * (tex_h - 1)).round().astype(int), 0, tex_h - 1)

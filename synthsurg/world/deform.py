@@ -1,7 +1,8 @@
 """Tissue deformation as a pure function of rest vertices and time: breathing, heartbeat, tool push.
 
-All displacements are along z (the heightfield's up), except breathing which also slides the
-surface slightly; amplitudes in mm, frequencies in Hz.
+Breathing raises the surface and slides it sideways (the organ moves with the diaphragm); the
+heartbeat bulges it and, in systole, contracts it towards the heart's centre with a twist; a tool
+tip dents it. Amplitudes in mm, frequencies in Hz.
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ class DeformParams:
     breathing_hz: float
     breathing_mm: float
     breathing_phase: float
+    breathing_slide_mm: tuple[float, float]  # (x, y) slide at full breath
     heartbeat_hz: float
     heartbeat_mm: float
+    heartbeat_lateral_mm: float
     heartbeat_phase: float
     heart_centre_mm: tuple[float, float]
     heart_radius_mm: float
@@ -32,11 +35,18 @@ def sample_deform(spec: MotionSpec, size_mm: float, rng: np.random.Generator) ->
     return DeformParams(
         breathing_hz=uniform(rng, spec.breathing_hz), breathing_mm=uniform(rng, spec.breathing_mm),
         breathing_phase=float(rng.uniform(0, 2 * np.pi)),
+        breathing_slide_mm=_direction(rng, uniform(rng, spec.breathing_slide_mm)),
         heartbeat_hz=uniform(rng, spec.heartbeat_hz), heartbeat_mm=uniform(rng, spec.heartbeat_mm),
+        heartbeat_lateral_mm=uniform(rng, spec.heartbeat_lateral_mm),
         heartbeat_phase=float(rng.uniform(0, 2 * np.pi)),
         heart_centre_mm=tuple(float(c) for c in rng.uniform(-0.2, 0.2, 2) * size_mm),
         heart_radius_mm=0.3 * size_mm, push_radius_mm=spec.push_radius_mm, rigid=spec.rigid,
     )
+
+
+def _direction(rng: np.random.Generator, length: float) -> tuple[float, float]:
+    a = rng.uniform(0, 2 * np.pi)
+    return float(length * np.cos(a)), float(length * np.sin(a))
 
 
 def heartbeat_wave(phase: np.ndarray | float) -> np.ndarray | float:
@@ -53,10 +63,17 @@ def deform(rest_mm: np.ndarray, t_s: float, p: DeformParams,
     out = rest_mm.copy()
     b = np.sin(2 * np.pi * p.breathing_hz * t_s + p.breathing_phase)
     out[:, 2] += p.breathing_mm * b
-    out[:, 0] += 0.15 * p.breathing_mm * b * (x / (np.abs(x).max() + 1e-9))
+    out[:, 0] += p.breathing_slide_mm[0] * b
+    out[:, 1] += p.breathing_slide_mm[1] * b
     hx, hy = p.heart_centre_mm
     beat = heartbeat_wave(2 * np.pi * p.heartbeat_hz * t_s + p.heartbeat_phase)
-    out[:, 2] += p.heartbeat_mm * beat * np.exp(-((x - hx) ** 2 + (y - hy) ** 2) / (2 * p.heart_radius_mm ** 2))
+    dx, dy = x - hx, y - hy
+    g = beat * np.exp(-(dx ** 2 + dy ** 2) / (2 * p.heart_radius_mm ** 2))
+    out[:, 2] += p.heartbeat_mm * g
+    if p.heartbeat_lateral_mm:  # contraction (towards the centre) plus a twist half as large, in units of R
+        k = p.heartbeat_lateral_mm * g / p.heart_radius_mm
+        out[:, 0] += k * (-dx - 0.5 * dy)
+        out[:, 1] += k * (-dy + 0.5 * dx)
     for cx, cy, depth in contacts:
         out[:, 2] -= depth * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * p.push_radius_mm ** 2))
     return out

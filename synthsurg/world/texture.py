@@ -1,59 +1,128 @@
-"""Procedural tissue texture: mottled mucosa, a vessel network, fat patches and blood staining.
+"""Procedural tissue appearance: albedo (mottled mucosa, a vessel network, fat, blood staining), a
+roughness map (wet film: sharp highlights; dry tissue: broad ones) and a bump map (fine relief).
 
-Deterministic from the generator; returns sRGB uint8 (H, W, 3) in RGB order. Tileable is not
-needed: the UVs of a patch span a few repeats and the pattern hides the seams.
+Every map tiles (noise is synthesised on a torus by FFT, vessels wrap around the edges), so a video
+can place a library texture at its own offset and rotation. Deterministic from the generator.
+textures/make_textures.py writes the committed library (textures/NAME_{albedo,roughness,bump}.png).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+
 import cv2 as cv
 import numpy as np
 
+from synthsurg.spec import TEXTURES_DIR
 
-def fbm(rng: np.random.Generator, size: int, octaves: int = 6, base: int = 4) -> np.ndarray:
-    """Fractal value noise in [0, 1]: octaves of upsampled random grids."""
-    out = np.zeros((size, size), np.float32)
-    amp, total = 1.0, 0.0
-    for o in range(octaves):
-        cells = base * 2 ** o
-        if cells > size:
-            break
-        grid = rng.random((cells + 1, cells + 1)).astype(np.float32)
-        out += amp * cv.resize(grid, (size, size), interpolation=cv.INTER_CUBIC)
-        total += amp
-        amp *= 0.55
-    out /= total
-    return (out - out.min()) / max(float(out.max() - out.min()), 1e-6)
+MAP_NAMES = ("albedo", "roughness", "bump")
 
 
-def vessels(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
-    """Branching, meandering vessel mask in [0, 1]."""
-    mask = np.zeros((size, size), np.float32)
-    stack = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(2.0, 5.0) * size / 512, 0)
-             for _ in range(count)]
+@dataclass(frozen=True)
+class Palette:
+    """Colours as sRGB fractions; amounts in [0, 1]."""
+
+    mucosa: tuple[float, float, float]
+    vessel: tuple[float, float, float]
+    fat: tuple[float, float, float]
+    fat_amount: float
+    blood_amount: float
+    vessels: int
+    wet: float  # share of the surface under a wet film
+
+
+PALETTES = {
+    "abdomen": Palette((0.72, 0.30, 0.27), (0.42, 0.07, 0.10), (0.86, 0.72, 0.40), 0.35, 0.25, 6, 0.6),
+    "kidney": Palette((0.55, 0.20, 0.18), (0.35, 0.05, 0.08), (0.88, 0.76, 0.45), 0.25, 0.2, 8, 0.7),
+    "heart": Palette((0.62, 0.22, 0.20), (0.38, 0.06, 0.10), (0.90, 0.80, 0.50), 0.3, 0.15, 7, 0.8),
+    "liver": Palette((0.45, 0.16, 0.13), (0.30, 0.05, 0.06), (0.80, 0.65, 0.38), 0.05, 0.3, 3, 0.5),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class TissueMaps:
+    albedo: np.ndarray  # sRGB uint8 (H, W, 3), RGB
+    roughness: np.ndarray  # uint8 (H, W): 0 wet film ... 255 dry tissue (the renderer's blend weight)
+    bump: np.ndarray  # uint8 (H, W): relief height, 0 low ... 255 high
+
+
+def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
+    """Tileable fractal noise in [0, 1]: random phases, amplitude ~ 1 / frequency^slope, no
+    frequencies below `lowest` cycles per tile."""
+    f = np.fft.fftfreq(size) * size
+    k = np.hypot(*np.meshgrid(f, f, indexing="ij"))
+    amp = np.where(k >= lowest, 1.0 / np.maximum(k, 1) ** slope, 0.0)
+    spectrum = amp * np.exp(2j * np.pi * rng.random((size, size)))
+    x = np.real(np.fft.ifft2(spectrum)).astype(np.float32)
+    return (x - x.min()) / max(float(x.max() - x.min()), 1e-9)
+
+
+def vessel_mask(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
+    """Branching, meandering vessels in [0, 1], wrapping around the tile's edges: `count` trees of
+    varied calibre and depth (contrast), over four times as many faint capillaries."""
+    big = np.zeros((3 * size, 3 * size), np.float32)
+    trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512, 0,
+              rng.uniform(0.4, 1.0)) for _ in range(count)]
+    trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), size / 512, 2, rng.uniform(0.15, 0.35))
+              for _ in range(4 * count)]
+    stack = trees
     while stack:
-        p, ang, width, depth = stack.pop()
+        p, ang, width, depth, strength = stack.pop()
         pts = [p.copy()]
         for _ in range(int(rng.integers(20, 60))):
             ang += rng.normal(0, 0.25)
             p = p + 6 * size / 512 * np.array([np.cos(ang), np.sin(ang)])
             pts.append(p.copy())
             if depth < 3 and rng.random() < 0.04:
-                stack.append((p.copy(), ang + rng.choice([-1, 1]) * rng.uniform(0.4, 1.0), width * 0.65, depth + 1))
-        cv.polylines(mask, [np.round(np.array(pts)).astype(np.int32)], False, 1.0,
+                stack.append((p.copy(), ang + rng.choice([-1, 1]) * rng.uniform(0.4, 1.0), width * 0.6, depth + 1,
+                              strength * 0.8))
+        line = np.array(pts)
+        line -= np.floor(line[0] / size) * size  # start inside the middle tile of the 3 x 3 canvas
+        layer = np.zeros_like(big)
+        cv.polylines(layer, [np.round(line + size).astype(np.int32)], False, 1.0,
                      thickness=max(1, int(round(width))), lineType=cv.LINE_AA)
-    return cv.GaussianBlur(mask, (0, 0), 0.8 * size / 512 + 0.3)
+        np.maximum(big, strength * layer, out=big)
+    mask = big.reshape(3, size, 3, size).max(axis=(0, 2))  # fold the canvas onto one tile
+    sigma = 0.8 * size / 512 + 0.3
+    return cv.GaussianBlur(np.tile(mask, (3, 3)), (0, 0), sigma)[size:2 * size, size:2 * size]
 
 
-def tissue_texture(rng: np.random.Generator, size: int = 512, n_vessels: int = 14) -> np.ndarray:
-    base = np.array([0.72, 0.30, 0.27], np.float32)  # pink-red mucosa
-    mottle = fbm(rng, size)
-    fine = fbm(rng, size, octaves=3, base=64)
-    img = base * (0.65 + 0.45 * mottle[..., None]) * (0.9 + 0.2 * fine[..., None])
-    fat = np.clip((fbm(rng, size, octaves=4, base=3) - 0.62) * 6, 0, 1)[..., None]
-    img = img * (1 - fat) + np.array([0.85, 0.70, 0.38], np.float32) * (0.8 + 0.2 * fine[..., None]) * fat
-    blood = np.clip((fbm(rng, size, octaves=5, base=5) - 0.7) * 4, 0, 1)[..., None]
-    img = img * (1 - 0.6 * blood) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood
-    v = vessels(rng, size, n_vessels)[..., None]
-    img = img * (1 - 0.75 * v) + np.array([0.40, 0.06, 0.10], np.float32) * 0.75 * v
-    return np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8)
+def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
+    mottle = periodic_noise(rng, size, 1.6, 2)
+    fine = periodic_noise(rng, size, 1.0, size // 16)
+    grain = periodic_noise(rng, size, 1.5, size // 64)  # relief: coarser than the colour grain, so no glitter
+    fat = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.fat_amount)) * 6, 0, 1)
+    blood = np.clip((periodic_noise(rng, size, 1.8, 3) - (1 - palette.blood_amount)) * 4, 0, 1)
+    v = vessel_mask(rng, size, palette.vessels)
+    img = np.array(palette.mucosa, np.float32) * (0.65 + 0.45 * mottle[..., None]) * (0.9 + 0.2 * fine[..., None])
+    img = img * (1 - fat[..., None]) + np.array(palette.fat, np.float32) * (0.8 + 0.2 * fine[..., None]) * fat[..., None]
+    img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
+    img = img * (1 - 0.75 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.75 * v[..., None]
+    # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
+    wet = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.wet)) * 5 + blood, 0, 1)
+    relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
+    relief = (relief - relief.min()) / max(float(relief.max() - relief.min()), 1e-9)
+
+    def byte(x):
+        return np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
+
+    return TissueMaps(byte(img), byte(1 - wet), byte(relief))
+
+
+def save_maps(maps: TissueMaps, folder: Path, name: str) -> None:
+    for m in MAP_NAMES:
+        img = getattr(maps, m)
+        cv.imwrite(str(Path(folder) / f"{name}_{m}.png"), img[..., ::-1] if img.ndim == 3 else img)
+
+
+def load_maps(name: str, folder: Path = TEXTURES_DIR) -> TissueMaps:
+    """A library texture (textures/NAME_*.png; spec validation has checked that it exists)."""
+    out = {}
+    for m in MAP_NAMES:
+        path = Path(folder) / f"{name}_{m}.png"
+        img = cv.imread(str(path), cv.IMREAD_COLOR if m == "albedo" else cv.IMREAD_GRAYSCALE)
+        if img is None:
+            raise FileNotFoundError(f"{path}: missing or unreadable")
+        out[m] = img[..., ::-1].copy() if m == "albedo" else img
+    return TissueMaps(**out)

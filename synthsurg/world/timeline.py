@@ -16,7 +16,7 @@ from synthsurg.spec import SceneSpec
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
-from synthsurg.world.texture import tissue_texture
+from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, tissue_maps
 from synthsurg.world.tissue import TissueMesh, make_tissue
 from synthsurg.world.tools import ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
@@ -38,13 +38,17 @@ class World:
     spec: SceneSpec
     rig: StereoRig
     tissue: TissueMesh
-    texture: np.ndarray  # sRGB uint8 (H, W, 3)
-    roughness: float
+    maps: TissueMaps  # albedo, roughness, bump
     deform: DeformParams
     tool_meshes: tuple[ToolMesh, ...]
     passes: tuple[ToolPass, ...]
     poses: np.ndarray  # (n_frames, 4, 4) world-from-left
     target_mm: np.ndarray  # where the camera first looks
+
+    @property
+    def texture(self) -> np.ndarray:
+        """sRGB uint8 (H, W, 3) albedo."""
+        return self.maps.albedo
 
     @property
     def n_frames(self) -> int:
@@ -103,10 +107,10 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
 
     rig = make_rig(spec.rig, spec.video, rng("rig"))
     tissue = make_tissue(spec.tissue, rng("tissue"))
-    texture = tissue_texture(rng("texture"), spec.tissue.texture_px, spec.tissue.vessels)
-    roughness = float(rng("material").uniform(*spec.tissue.roughness))
+    t = spec.tissue
+    maps = tissue_maps(rng("texture"), t.texture_px, PALETTES[t.palette]) if t.texture == "procedural" else load_maps(t.texture)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz
-    world = World(spec, rig, tissue, texture, roughness, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
+    world = World(spec, rig, tissue, maps, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
                   (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3))
     poses = camera_poses(spec.camera, times, rng("camera"), world.surface_z)
     # the camera's first target: where its optical axis meets the rest surface
@@ -120,4 +124,4 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     reach = 1.5 * spec.camera.distance_mm[1] * np.tan(np.radians(spec.rig.hfov_deg[1]) / 2) + 20
     passes = sample_passes(spec.tools, times[-1] + 1 / spec.video.fps_hz, target, reach, rng("tools"))
     meshes = tuple(tool_mesh(p.kind, spec.tools.shaft_radius_mm) for p in passes)
-    return World(spec, rig, tissue, texture, roughness, world.deform, meshes, tuple(passes), poses, target)
+    return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target)

@@ -1,7 +1,8 @@
 """Procedural tissue surface: a heightfield patch (mm) with organ-like curvature, bulges and folds.
 
-The rest surface z = h(x, y) lies under a camera looking down -z; the texture covers the patch
-once (no repeat seams). Triangles are wound so that normals point up (+z), towards the camera.
+The rest surface z = h(x, y) lies under a camera looking down -z; the (tiling) texture repeats every
+texture_mm, at a random offset and rotation. Triangles are wound so that normals point up (+z),
+towards the camera.
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:
     x, y = np.meshgrid(xs, xs)  # x along j, y along i
     z = height_mm(x, y, spec, rng)
     vertices = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
-    uv = np.stack([x.ravel(), y.ravel()], 1) / spec.size_mm + 0.5  # the texture covers the patch once
+    a = rng.uniform(0, 2 * np.pi)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    uv = np.stack([x.ravel(), y.ravel()], 1) @ rot.T / spec.texture_mm + rng.uniform(0, 1, 2)
     return TissueMesh(vertices, grid_faces(n), uv, n)
 

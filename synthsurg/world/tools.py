@@ -1,7 +1,7 @@
 """Instrument primitives (metallic shaft + jaw tips; an ultrasound probe block) and their passes.
 
-A pass enters the field from outside, sweeps over the target at a few mm height (optionally
-dipping to touch and push the tissue) and leaves. Outside its pass a tool is parked far below
+A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
+(optionally dipping to touch and push the tissue) and leaves. Outside its pass a tool is parked far below
 the tissue, where no camera sees it.
 """
 
@@ -78,21 +78,27 @@ class ToolPass:
 
 def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, reach_mm: float,
                   rng: np.random.Generator) -> list[ToolPass]:
+    """Passes at the spec's rate (at least one if the rate is positive), one per equal slot of the video."""
+    rate = uniform(rng, spec.passes_per_min)
+    n = max(1, int(round(rate * duration_s / 60))) if rate > 0 else 0
     passes = []
-    for i in range(spec.count):
+    for i in range(n):
         kind = spec.kind if spec.kind != "mixed" else str(rng.choice(["grasper", "probe"]))
         dur = min(uniform(rng, spec.pass_s), duration_s)
-        slot = duration_s / spec.count
+        slot = duration_s / n
         start = i * slot + rng.uniform(0, max(slot - dur, 0))
         ang = rng.uniform(0, 2 * np.pi)
         d = np.array([np.cos(ang), np.sin(ang), 0.0])
         h = uniform(rng, spec.height_mm)
-        over = target_mm + rng.uniform(-3, 3, 3) * np.array([1, 1, 0])
+        side = uniform(rng, spec.offset_mm) * rng.choice([-1.0, 1.0])
+        over = target_mm + side * np.array([-d[1], d[0], 0.0])  # the path passes `side` mm beside the target
         entry = over - reach_mm * d + np.array([0, 0, h])
         exit_ = over + reach_mm * d + np.array([0, 0, h])
-        elev = np.radians(rng.uniform(30, 55))
-        axis = -d * np.cos(elev) + np.array([0, 0, np.sin(elev)])  # shaft trails back towards the entry side
-        touch = uniform(rng, (1.0, 2.5)) if rng.random() < spec.touch_fraction else 0.0
+        elev = np.radians(uniform(rng, spec.elevation_deg))
+        a = ang + np.pi + rng.choice([-1.0, 1.0]) * np.radians(uniform(rng, spec.sweep_deg))
+        back = np.array([np.cos(a), np.sin(a), 0.0])  # the shaft's direction from the tip, seen from above
+        axis = back * np.cos(elev) + np.array([0, 0, np.sin(elev)])
+        touch = uniform(rng, spec.push_mm) if rng.random() < spec.touch_fraction else 0.0
         passes.append(ToolPass(kind, float(start), float(dur), tuple(map(float, entry)), tuple(map(float, exit_)),
                                tuple(map(float, axis)), float(touch)))
     return passes

@@ -39,7 +39,7 @@ def ideal_pixel(rect, view, r_rect_to_cam, uv_rect, k_render):
 
 @pytest.fixture(scope="module")
 def scene():
-    return setup(tiny_spec(tools={"count": 0}))
+    return setup(tiny_spec(tools={"passes_per_min": 0}))
 
 
 def test_mitsuba_rays_through_our_pixels_hit_the_point(scene):
@@ -113,7 +113,7 @@ def test_aov_positions_project_to_pixel_centres(scene):
 
 
 def test_tool_covering_the_keypoint_pixel_means_not_visible():
-    spec = tiny_spec(tools={"count": 1, "kind": "probe", "shaft_radius_mm": 6.0, "pass_s": [0.96, 0.96],
+    spec = tiny_spec(tools={"passes_per_min": 1, "kind": "probe", "shaft_radius_mm": 6.0, "pass_s": [0.96, 0.96],
                             "height_mm": [2.0, 2.0], "touch_fraction": 0.0},
                      video={"n_frames": 24}, camera={"path": "static"})
     world, views, rect, renderer = setup(spec, seed=5)

@@ -9,10 +9,10 @@ def test_runs_are_inclusive_and_zero_based():
 
 
 def test_types_from_reasons_and_events_layout():
-    assert frame_types("occluded_tool", False, False) == {"i_o"}
-    assert frame_types("out_of_view+occluded_tool", True, True) == {"o_f", "i_o", "d", "s"}
-    assert frame_types("motion+highlight", False, False) == {"f", "o"}
-    assert frame_types("occluded_tissue", False, False) == {"o_o"}
+    assert frame_types("occluded_tool", False) == {"i_o"}
+    assert frame_types("out_of_view+occluded_tool", True) == {"o_f", "i_o", "d"}
+    assert frame_types("motion+highlight+smoke", False) == {"f", "o", "s"}
+    assert frame_types("occluded_tissue", False) == {"o_o"}
     per_frame = [{"o_f"}, {"i_o"}, {"i_o", "d", "o_f"}, set()]
     assert annotation("case_1_2", [0, 50], per_frame) == {
         "video_id": "case_1_2", "dataset": "synthsurg", "anchors": [0, 50], "events": [

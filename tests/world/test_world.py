@@ -12,8 +12,9 @@ from synthsurg.world.tissue import grid_faces
 
 
 def params(**kw):
-    base = dict(breathing_hz=0.25, breathing_mm=3.0, breathing_phase=0.0, heartbeat_hz=1.0, heartbeat_mm=0.0,
-                heartbeat_phase=0.0, heart_centre_mm=(0.0, 0.0), heart_radius_mm=10.0, push_radius_mm=5.0, rigid=False)
+    base = dict(breathing_hz=0.25, breathing_mm=3.0, breathing_phase=0.0, breathing_slide_mm=(0.0, 0.0),
+                heartbeat_hz=1.0, heartbeat_mm=0.0, heartbeat_lateral_mm=0.0, heartbeat_phase=0.0,
+                heart_centre_mm=(0.0, 0.0), heart_radius_mm=10.0, push_radius_mm=5.0, rigid=False)
     base.update(kw)
     return DeformParams(**base)
 
@@ -27,6 +28,18 @@ def test_breathing_peaks_a_quarter_period_in_and_push_dents():
     assert pushed[0, 2] == pytest.approx(-1.0)  # full depth under the tip
     assert pushed[1, 2] == pytest.approx(2.0 - 2.0 * np.exp(-100 / 50))  # Gaussian falloff, sigma 5 mm
     assert np.array_equal(deform(rest, 1.0, params(rigid=True)), rest)
+    slid = deform(rest, 1.0, params(breathing_slide_mm=(1.0, -2.0)))
+    assert np.allclose(slid[:, :2], [[1.0, -2.0], [11.0, -2.0]])  # the whole organ slides at full breath
+
+
+def test_systole_contracts_towards_the_heart_and_twists():
+    rest = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])  # the heart's centre, and a point R = 10 mm away
+    # the wave max(0, sin)^3 is 1 a quarter period in (t = 0.25 s at 1 Hz)
+    out = deform(rest, 0.25, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0))
+    g = np.exp(-0.5)  # the Gaussian at r = R
+    assert out[0] == pytest.approx([0.0, 0.0, 2.0])  # the centre only bulges
+    assert out[1] == pytest.approx([10.0 - g, 0.5 * g, 2.0 * g])  # in by g mm, twisted by g / 2, bulged by 2 g
+    assert np.allclose(deform(rest, 0.75, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0)), rest)
 
 
 def test_grid_faces_are_wound_towards_the_camera():
@@ -76,3 +89,16 @@ def test_pose_between_frames_is_interpolated():
     assert mid[:3, 3] == pytest.approx((w.poses[2][:3, 3] + w.poses[3][:3, 3]) / 2)
     assert np.allclose(mid[:3, :3] @ mid[:3, :3].T, np.eye(3))
     assert w.state(2, 0.5).t_s == pytest.approx(2.5 / 25)
+
+
+def test_tool_passes_follow_the_rate_one_per_slot():
+    from synthsurg.spec import ToolsSpec
+    from synthsurg.world.tools import sample_passes
+
+    def passes(rate, duration_s):
+        return sample_passes(ToolsSpec(passes_per_min=(rate, rate), pass_s=(2.0, 2.0)), duration_s, np.zeros(3), 50.0,
+                             np.random.default_rng(0))
+
+    p = passes(6.0, 30.0)  # 6 per minute over 30 s: 3 passes, one in each 10 s slot
+    assert len(p) == 3 and all(10 * i <= q.start_s <= 10 * i + 8 for i, q in enumerate(p))
+    assert len(passes(6.0, 4.0)) == 1 and passes(0.0, 60.0) == []  # a short video still gets one; rate 0: none

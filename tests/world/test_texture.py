@@ -1,0 +1,40 @@
+"""Tissue maps: they tile, they are what the library script makes, and they are deterministic."""
+
+import importlib.util
+
+import numpy as np
+
+from synthsurg.spec import TEXTURES_DIR
+from synthsurg.world.texture import PALETTES, load_maps, periodic_noise, tissue_maps, vessel_mask
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("make_textures", TEXTURES_DIR / "make_textures.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def seam_step(img: np.ndarray) -> float:
+    """Mean |difference| across the wrap-around seam, relative to that between neighbouring columns."""
+    a = img.astype(np.float64)
+    inner = np.abs(np.diff(a, axis=1)).mean()
+    return float(np.abs(a[:, 0] - a[:, -1]).mean() / inner)
+
+
+def test_maps_tile_without_seams():
+    rng = np.random.default_rng(0)
+    for img in (periodic_noise(rng, 128), vessel_mask(rng, 128, 6), tissue_maps(rng, 128, PALETTES["kidney"]).albedo):
+        assert seam_step(img) < 1.5 and seam_step(np.swapaxes(img, 0, 1)) < 1.5
+    # a non-periodic image of the same kind shows its seam: the check can fail
+    assert seam_step(np.cumsum(rng.random((128, 128)), axis=1)) > 10
+
+
+def test_library_is_what_the_script_makes_and_maps_are_deterministic():
+    script = _script()
+    for name in PALETTES:
+        made, stored = script.library_maps(name), load_maps(name)
+        for m in ("albedo", "roughness", "bump"):
+            assert np.array_equal(getattr(made, m), getattr(stored, m)), (name, m)
+    a, b = (tissue_maps(np.random.default_rng(3), 64, PALETTES["heart"]) for _ in range(2))
+    assert np.array_equal(a.albedo, b.albedo) and a.albedo.shape == (64, 64, 3) and a.bump.dtype == np.uint8
