@@ -3,7 +3,8 @@
 video: {width_px: 1280, height_px: 1024, fps_hz: 30, n_frames: 900, spp: 2}
 tissue: {texture: kidney, dome_mm: [10, 18], bumps: 5, bump_height_mm: [-3, 6]}
 motion: {breathing_mm: [1.0, 2.5], heartbeat_mm: [0.0, 0.3]}
-tools: {passes_per_min: [4, 8], kind: probe, shaft_radius_mm: 4.0, pass_s: [2.0, 4.0], height_mm: [0.5, 3.0], touch_fraction: 0.6}
-camera: {path: robotic, distance_mm: [40, 130], move_s: [0.6, 1.2], hold_s: [0.2, 1.0], move_mm: [2, 8],
-         zoom_mm: [-60, 60]}
+tools: {passes_per_min: [6, 10], kind: probe, shaft_radius_mm: 4.0, pass_s: [2.0, 4.0], height_mm: [0.5, 3.0],
+        touch_fraction: 0.6, sweep_deg: [0, 40]}
+camera: {path: robotic, distance_mm: [50, 110], move_s: [0.6, 1.2], hold_s: [0.2, 1.0], move_mm: [6, 16],
+         zoom_mm: [-40, 40]}
 optics: {vignetting: 0.3, noise_levels: 2.0, interlace: true, auto_exposure: true}

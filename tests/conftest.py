@@ -21,7 +21,7 @@ def tiny_dataset(tmp_path: Path) -> Path:
     })
 
 
-ALL_OPTICS = {"vignetting": 0.3, "noise_levels": 2.0, "auto_exposure": True, "smoke": 0.2, "interlace": True}
+ALL_OPTICS = {"vignetting": 0.3, "noise_levels": 2.0, "auto_exposure": True, "smoke": 0.1, "interlace": True}
 TINY = {"video": {"width_px": 160, "height_px": 128, "n_frames": 24, "spp": 1, "fps_hz": 25},
         "tissue": {"grid": 64, "texture_px": 256}}
 
