@@ -106,6 +106,7 @@ class CameraSpec:
     hold_s: Range = _f((0.5, 2.0), 0, 1000, "robotic: hold between moves")
     move_mm: Range = _f((5.0, 15.0), 0, 200, "robotic: target shift per move")
     zoom_mm: Range = _f((-15.0, 15.0), -200, 200, "robotic: distance change per move")
+    turn_deg: float = _f(20.0, 0, 180, "robotic: largest change of the viewing azimuth per move")
     tremor_hz: Range = _f((8.0, 12.0), 0, 60)
     tremor_deg: float = _f(0.12, 0, 10)
     drift_mm: float = _f(3.0, 0, 100, "handheld: slow drift amplitude")

@@ -263,7 +263,7 @@ def test_verify_catches_flow_that_does_not_fit_the_images(tmp_path):
     assert len(problems) == 1 and problems[0].startswith("case_1/1: frame 12: backward flow does not fit the images"), problems
 
 
-def test_dense_smoke_makes_visible_keypoints_difficult():
+def test_smoke_makes_visible_keypoints_difficult():
     from synthsurg.pipeline import smoke_difficulty
     from synthsurg.truth.labels import KeypointFrame
 

@@ -72,7 +72,7 @@ def camera_views(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator
         lo, hi = spec.distance_mm
         v[2] = np.clip(v[2] + uniform(rng, spec.zoom_mm), 0.7 * lo, 1.3 * hi)
         v[3] = np.clip(v[3] + rng.uniform(-8, 8), *spec.tilt_deg)
-        v[4] += rng.uniform(-20, 20)
+        v[4] += rng.uniform(-spec.turn_deg, spec.turn_deg)
         keys_t += [t, t + uniform(rng, spec.move_s)]
         keys_v += [keys_v[-1], v]
         t = keys_t[-1] + uniform(rng, spec.hold_s)
