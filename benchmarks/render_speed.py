@@ -42,7 +42,7 @@ def pipeline_s(spec, seed: int, variant: str) -> float:
     """Whole pipeline, first frame (kernel compilation, scene build) excluded like above."""
     times = []
     with tempfile.TemporaryDirectory() as tmp:
-        render_video(spec, seed, Job(0, "case_1", "1"), Path(tmp), 1, variant,
+        render_video(spec, seed, Job(0, 0, "case_1", "1"), Path(tmp), 1, variant,
                      on_frame=lambda: times.append(time.perf_counter()))
     return times[-1] - times[0], len(times) - 1
 
