@@ -144,17 +144,19 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     faces = world.tissue.faces
     state = world.state(0)
     renderer.update(state)
+    smoke_seed = int(child_rng(seed, "video", job.index, "smoke").integers(2 ** 31))
     points = choose_keypoints(state, faces, world.tissue.uv, world.texture, rect, rig.width_px, rig.height_px,
                               spec.truth, renderer.first_hits, n_keypoints, child_rng(seed, "video", job.index, "keypoints"),
-                              near_mm=world.target_mm if world.passes else None)
+                              near_mm=world.target_mm if world.passes else None,
+                              more_difficulty=lambda labels: smoke_difficulty(labels, state.t_s, spec, smoke_seed,
+                                                                              rig.width_px, rig.height_px))
     if len(points) < n_keypoints:
         raise InputError(f"video {job.case}/{job.video}: found {len(points)} of {n_keypoints} keypoints on visible "
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
     truth: list[list[KeypointFrame]] = [[] for _ in points]
     previous = None
     endoscope = Endoscope(spec.optics, views, v.stack, rig.width_px, rig.height_px, v.fps_hz,
-                          lambda f: child_rng(seed, "video", job.index, "noise", f),
-                          int(child_rng(seed, "video", job.index, "smoke").integers(2 ** 31)))
+                          lambda f: child_rng(seed, "video", job.index, "noise", f), smoke_seed)
     writer = StereoVideoWriter(tmp / "video.mp4", (1 if v.stack == "vertical" else 2) * rig.width_px,
                                (2 if v.stack == "vertical" else 1) * rig.height_px, v.fps_hz, crf=v.crf,
                                preset=v.x264_preset, channels="rgb")

@@ -120,9 +120,12 @@ def _hidden_fraction(x: np.ndarray, n: np.ndarray, centres: np.ndarray, first_hi
 def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, texture: np.ndarray, rect: Rectification,
                      width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
                      rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
-                     near_radius_mm: float = 8.0) -> list[MaterialPoint]:
+                     near_radius_mm: float = 8.0,
+                     more_difficulty: Callable[[list[KeypointFrame]], list[KeypointFrame]] = lambda labels: labels,
+                     ) -> list[MaterialPoint]:
     """n material points on visible, well-textured tissue near the middle of the first frame, and within
-    near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there."""
+    near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there.
+    Each is clearly visible in frame 0 (after more_difficulty, e.g. smoke), so it has an anchor there."""
     import cv2 as cv
 
     from synthsurg.truth.keypoints import pick_keypoints
@@ -141,7 +144,7 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     picked = rng.choice(pool, size=min(n_candidates, len(pool)), replace=False)
     bary = rng.dirichlet([2.0, 2.0, 2.0], size=len(picked))
     cands = [MaterialPoint(int(f), tuple(map(float, b))) for f, b in zip(picked, bary)]
-    labels = label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None)
+    labels = more_difficulty(label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None))
     # texture contrast around each point: local standard deviation of the texture's grey level
     grey = cv.cvtColor(texture, cv.COLOR_RGB2GRAY).astype(np.float32) / 255
     win = max(3, texture.shape[0] // 48) | 1
