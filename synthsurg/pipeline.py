@@ -145,11 +145,16 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
     state = world.state(0)
     renderer.update(state)
     smoke_seed = int(child_rng(seed, "video", job.index, "smoke").integers(2 ** 31))
-    points = choose_keypoints(state, faces, world.tissue.uv, world.texture, rect, rig.width_px, rig.height_px,
-                              spec.truth, renderer.first_hits, n_keypoints, child_rng(seed, "video", job.index, "keypoints"),
-                              near_mm=world.target_mm if world.passes else None,
-                              more_difficulty=lambda labels: smoke_difficulty(labels, state.t_s, spec, smoke_seed,
-                                                                              rig.width_px, rig.height_px))
+    def keypoints(more_difficulty):
+        return choose_keypoints(state, faces, world.tissue.uv, world.texture, rect, rig.width_px, rig.height_px,
+                                spec.truth, renderer.first_hits, n_keypoints,
+                                child_rng(seed, "video", job.index, "keypoints"),
+                                near_mm=world.target_mm if world.passes else None, more_difficulty=more_difficulty)
+
+    # clear of smoke in frame 0 (so an anchor is there), unless smoke covers all the candidates
+    points = keypoints(lambda labels: smoke_difficulty(labels, state.t_s, spec, smoke_seed, rig.width_px, rig.height_px))
+    if len(points) < n_keypoints:
+        points = keypoints(lambda labels: labels)
     if len(points) < n_keypoints:
         raise InputError(f"video {job.case}/{job.video}: found {len(points)} of {n_keypoints} keypoints on visible "
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
