@@ -7,4 +7,5 @@ tools: {passes_per_min: [6, 10], kind: probe, shaft_radius_mm: 4.0, pass_s: [2.0
         touch_fraction: 0.6, sweep_deg: [0, 40]}
 camera: {path: robotic, distance_mm: [50, 110], move_s: [0.6, 1.2], hold_s: [0.2, 1.0], move_mm: [6, 16],
          zoom_mm: [-40, 40]}
+blood: {bleeds_per_min: [1, 3]}
 optics: {vignetting: 0.3, noise_levels: 2.0, interlace: true, auto_exposure: true}

@@ -7,4 +7,5 @@ tools: {passes_per_min: [4, 8], kind: grasper, pass_s: [2.5, 5.0], height_mm: [1
 camera: {path: robotic, distance_mm: [50, 80], move_s: [2.0, 4.0], hold_s: [2.0, 5.0], move_mm: [8, 20],
          zoom_mm: [-30, 30]}
 optics: {vignetting: 0.4, noise_levels: 3.0, auto_exposure: true, smoke: 0.2}
+blood: {bleeds_per_min: [2, 4]}
 truth: {difficult_smoke: 0.18}

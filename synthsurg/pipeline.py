@@ -35,7 +35,7 @@ from synthsurg.surgt.rectify import stereo_rectify
 from synthsurg.truth.anchors import anchors, subsequence_lengths
 from synthsurg.truth import dense
 from synthsurg.truth.events import annotation, frame_types
-from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame
+from synthsurg.truth.labels import KeypointFrame, choose_keypoints, label_frame, mark_difficult, short_gaps
 from synthsurg.truth.tracks import sample_track_points, track_frame, tracks_arrays
 from synthsurg.video import BackgroundWriter, StereoVideoWriter
 from synthsurg.world.rig import ideal_view
@@ -106,23 +106,22 @@ def frame_event_types(state, points, faces, labels: list[KeypointFrame], spec: S
             for k, kf in enumerate(labels)]
 
 
-def smoke_difficulty(labels: list[KeypointFrame], t_s: float, spec: SceneSpec, smoke_seed: int, width_px: int,
-                     height_px: int) -> list[KeypointFrame]:
-    """Visible keypoints behind haze denser than truth.difficult_smoke become difficult (reason smoke)."""
-    import dataclasses
-
+def image_difficulty(labels: list[KeypointFrame], points, world, t_s: float, smoke_seed: int) -> list[KeypointFrame]:
+    """Difficulty from what the image formation hides, on top of the geometry's: visible keypoints behind
+    haze denser than truth.difficult_smoke (reason smoke), or under blood thicker than truth.difficult_blood
+    (reason blood)."""
     from synthsurg.render.optics import smoke_density
+    from synthsurg.truth.keypoints import positions
 
-    if not spec.optics.smoke:
-        return labels
-    out = []
-    for kf in labels:
-        haze = spec.optics.smoke * float(smoke_density(kf.uv_left[0] / width_px, kf.uv_left[1] / height_px, t_s,
-                                                       np.random.default_rng(smoke_seed)))
-        if kf.visible and haze > spec.truth.difficult_smoke:
-            kf = dataclasses.replace(kf, difficult=True, reasons="+".join(filter(None, (kf.reasons, "smoke"))))
-        out.append(kf)
-    return out
+    spec, w, h = world.spec, world.rig.width_px, world.rig.height_px
+    if spec.optics.smoke:
+        haze = [spec.optics.smoke * float(smoke_density(kf.uv_left[0] / w, kf.uv_left[1] / h, t_s,
+                                                        np.random.default_rng(smoke_seed))) for kf in labels]
+        labels = mark_difficult(labels, [x > spec.truth.difficult_smoke for x in haze], "smoke")
+    if world.blood is not None:
+        rest = positions(points, world.tissue.faces, world.tissue.vertices_mm)
+        labels = mark_difficult(labels, world.blood.at(rest[:, 0], rest[:, 1], t_s) > spec.truth.difficult_blood, "blood")
+    return labels
 
 
 def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: int, variant: str,
@@ -151,10 +150,10 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                                 child_rng(seed, "video", job.index, "keypoints"),
                                 near_mm=world.target_mm if world.passes else None, more_difficulty=more_difficulty)
 
-    # clear of smoke in frame 0 (so an anchor is there), unless smoke covers all the candidates
-    points = keypoints(lambda labels: smoke_difficulty(labels, state.t_s, spec, smoke_seed, rig.width_px, rig.height_px))
+    # clear of smoke and blood in frame 0 (so an anchor is there), unless they cover all the candidates
+    points = keypoints(lambda labels, cands: image_difficulty(labels, cands, world, state.t_s, smoke_seed))
     if len(points) < n_keypoints:
-        points = keypoints(lambda labels: labels)
+        points = keypoints(lambda labels, cands: labels)
     if len(points) < n_keypoints:
         raise InputError(f"video {job.case}/{job.video}: found {len(points)} of {n_keypoints} keypoints on visible "
                          f"tissue in frame 0 (preset {spec.name}); try fewer --keypoints")
@@ -179,9 +178,8 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
             if f:
                 state = following if following is not None else world.state(f)
                 renderer.update(state)
-            labels = smoke_difficulty(label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
-                                                  renderer.first_hits, previous),
-                                      state.t_s, spec, endoscope.smoke_seed, rig.width_px, rig.height_px)
+            labels = image_difficulty(label_frame(state, points, faces, rect, rig.width_px, rig.height_px, spec.truth,
+                                                  renderer.first_hits, previous), points, world, state.t_s, smoke_seed)
             if dense_out:
                 following = world.state(f + 1) if f + 1 < v.n_frames else None
                 hits = tuple(dense.cast(state, view, rays[view], renderer.surface_hits) for view in range(2))
@@ -200,6 +198,10 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                                                 renderer.first_hits, spec.truth.occlusion_tolerance_mm))
             previous = labels
             on_frame()
+    for k, frames in enumerate(truth):
+        for f in short_gaps(frames, spec.truth.span_gap_frames):
+            frames[f] = mark_difficult([frames[f]], [True], "span")[0]
+            event_types[k][f] = event_types[k][f] | event_types[k][f - 1]  # the span's events go on through the gap
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
     for k, (name, frames) in enumerate(zip(names, truth)):
         atomic_write_text(tmp / name, gt_to_yaml([kf.gt() for kf in frames]))

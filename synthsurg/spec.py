@@ -98,6 +98,17 @@ class ToolsSpec:
 
 
 @dataclass(frozen=True)
+class BloodSpec:
+    bleeds_per_min: Range = _f((0.0, 0.0), 0, 600, "bleeding sources starting per minute of video (mean of the range)")
+    offset_mm: Range = _f((0.0, 15.0), 0, 200, "distance of a source from the target")
+    rate_mm2_s: Range = _f((3.0, 15.0), 0.01, 1e5, "growth of a pool's area")
+    max_radius_mm: Range = _f((3.0, 10.0), 0.1, 100, "half-width a pool grows to (across its flow)")
+    stretch: Range = _f((1.0, 2.5), 1, 10, "length over width of a pool, which runs downhill")
+    hold_s: Range = _f((3.0, 10.0), 0, 1000, "how long a grown pool stays before it is suctioned away")
+    texel_mm: float = _f(0.25, 0.01, 10, "resolution of the blood map over the tissue patch")
+
+
+@dataclass(frozen=True)
 class CameraSpec:
     path: str = _f("robotic", doc="static | robotic | handheld")
     distance_mm: Range = _f((50.0, 75.0), 5, 1000)
@@ -107,6 +118,7 @@ class CameraSpec:
     move_mm: Range = _f((5.0, 15.0), 0, 200, "robotic: target shift per move")
     zoom_mm: Range = _f((-15.0, 15.0), -200, 200, "robotic: distance change per move")
     turn_deg: float = _f(20.0, 0, 180, "robotic: largest change of the viewing azimuth per move")
+    wander_mm: float = _f(20.0, 0, 500, "robotic: the camera's target stays this close to the middle of the tissue")
     tremor_hz: Range = _f((8.0, 12.0), 0, 60)
     tremor_deg: float = _f(0.12, 0, 10)
     drift_mm: float = _f(3.0, 0, 100, "handheld: slow drift amplitude")
@@ -146,6 +158,10 @@ class TruthSpec:
     difficult_highlight_deg: float = _f(2.0, 0, 90, "normal within this angle of the mirror direction to the scope: saturated highlight")
     difficult_smoke: float = _f(0.15, 0, 1, "smoke haze in front of the keypoint (share of its light replaced) above "
                                 "which it is difficult")
+    span_gap_frames: int = _f(0, 0, 1000, "labelled gaps of at most this many frames between unlabelled ones become "
+                              "difficult (reason span): annotators mark spans; 0: per-frame truth")
+    difficult_blood: float = _f(0.5, 0, 1, "blood coverage over the keypoint above which it is difficult (its texture "
+                                "is hidden)")
 
 
 @dataclass(frozen=True)
@@ -156,6 +172,7 @@ class SceneSpec:
     tissue: TissueSpec = field(default_factory=TissueSpec)
     motion: MotionSpec = field(default_factory=MotionSpec)
     tools: ToolsSpec = field(default_factory=ToolsSpec)
+    blood: BloodSpec = field(default_factory=BloodSpec)
     camera: CameraSpec = field(default_factory=CameraSpec)
     light: LightSpec = field(default_factory=LightSpec)
     optics: OpticsSpec = field(default_factory=OpticsSpec)

@@ -263,13 +263,48 @@ def test_verify_catches_flow_that_does_not_fit_the_images(tmp_path):
     assert len(problems) == 1 and problems[0].startswith("case_1/1: frame 12: backward flow does not fit the images"), problems
 
 
-def test_smoke_makes_visible_keypoints_difficult():
-    from synthsurg.pipeline import smoke_difficulty
+def test_smoke_and_blood_make_visible_keypoints_difficult():
+    import dataclasses
+
+    from synthsurg.pipeline import image_difficulty
+    from synthsurg.truth.keypoints import MaterialPoint, positions
     from synthsurg.truth.labels import KeypointFrame
+    from synthsurg.world.blood import Bleed, BloodMap
+    from synthsurg.world.timeline import build_world
 
     seen = KeypointFrame((10.0, 10.0), (5.0, 10.0), (0.0, 0.0, 50.0), True, False, "", (5, 5, 10, 10), (0, 5, 10, 10))
     hidden = KeypointFrame((10.0, 10.0), (5.0, 10.0), (0.0, 0.0, 50.0), False, False, "occluded_tool", None, None)
-    thick = tiny_spec(optics={"smoke": 1.0}, truth={"difficult_smoke": 0.0})
-    out = smoke_difficulty([seen, hidden], 0.0, thick, 1, 160, 128)
+    points = [MaterialPoint(100, (0.2, 0.3, 0.5)), MaterialPoint(2000, (0.2, 0.3, 0.5))]
+    thick = build_world(tiny_spec(optics={"smoke": 1.0}, truth={"difficult_smoke": 0.0}), 0, 0)
+    out = image_difficulty([seen, hidden], points, thick, 0.0, 1)
     assert out[0].difficult and out[0].reasons == "smoke" and out[1] == hidden  # any haze counts; hidden stays hidden
-    assert smoke_difficulty([seen], 0.0, tiny_spec(), 1, 160, 128) == [seen]  # no smoke in the spec
+    clear = build_world(tiny_spec(), 0, 0)
+    assert clear.blood is None and image_difficulty([seen], points[:1], clear, 0.0, 1) == [seen]  # neither in the spec
+    # a 3 mm pool from t = 1 s over the first keypoint, 20 mm from the second
+    x, y, _ = positions(points[:1], clear.tissue.faces, clear.tissue.vertices_mm)[0]
+    pool = Bleed(float(x), float(y), 1.0, 1e6, 3.0, 1.0, (1.0, 0.0), 1e9)
+    bloody = dataclasses.replace(clear, blood=BloodMap((pool,), 200.0, 100, np.zeros((100, 100))))
+    assert np.linalg.norm(np.subtract(*positions(points, clear.tissue.faces, clear.tissue.vertices_mm))) > 20
+    assert image_difficulty([seen, seen], points, bloody, 0.9, 1) == [seen, seen]  # before it bleeds
+    out = image_difficulty([seen, seen, hidden], [*points, points[0]], bloody, 2.0, 1)
+    assert out[0].difficult and out[0].reasons == "blood" and out[1] == seen and out[2] == hidden
+
+
+def test_bleeding_end_to_end(tmp_path):
+    """Pools welling up over the middle of the view, 40 mm wide within a second (wider than the region
+    keypoints are chosen from): the keypoint under blood turns difficult (reason
+    blood, event o), and verify (dense checks included) finds nothing wrong."""
+    from synthsurg.verify import verify
+
+    out = tmp_path / "ds"
+    spec = tiny_spec(tools={"passes_per_min": 0}, blood={"bleeds_per_min": 300, "offset_mm": [0, 2], "rate_mm2_s": 1e5,
+                                                          "max_radius_mm": 40, "hold_s": 100})
+    generate(spec, out, n=1, seed=2, variant="llvm_ad_rgb", progress=False, with_dense=True)
+    folder = out / "test/case_1/1"
+    rows = [line.split(",") for line in (folder / "gt_exact_0.csv").read_text().splitlines()[2:]]
+    bloody = {int(r[0]) for r in rows if "blood" in r[3].split("+")}
+    assert rows[0][1:3] == ["1", "0"] and 0 < len(bloody) < len(rows)  # clear at the start, then under a pool
+    assert all(rows[f][1:3] == ["1", "1"] for f in bloody)
+    ev = json.loads((folder / "events_0.json").read_text())
+    assert {f for e in ev["events"] if e["type"] == "o" for f in range(e["start_frame"], e["end_frame"] + 1)} >= bloody
+    assert verify(out) == []

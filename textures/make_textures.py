@@ -1,6 +1,7 @@
-"""Writes the committed texture library: textures/NAME_{albedo,roughness,bump}.png, 512 px, tiling.
+"""Writes the committed texture library: textures/NAME_{albedo,roughness,bump}.png, tiling; 1024 px for
+the textures of the 1280x1024 presets (abdomen, kidney: sharp at that resolution), 512 px for the others.
 
-    python textures/make_textures.py [--size 512] [--out textures]
+    python textures/make_textures.py [--out textures]
 
 Each NAME is a palette of synthsurg.world.texture, drawn from a fixed seed, so a rerun gives the
 same files (the test suite checks that the committed ones are what this script makes).
@@ -16,21 +17,20 @@ import numpy as np
 
 from synthsurg.world.texture import PALETTES, TEXTURES_DIR, save_maps, tissue_maps
 
-SIZE_PX = 512
+SIZE_PX = {"abdomen": 1024, "kidney": 1024, "heart": 512, "liver": 512}
 
 
-def library_maps(name: str, size: int = SIZE_PX):
-    return tissue_maps(np.random.default_rng(zlib.crc32(name.encode())), size, PALETTES[name])
+def library_maps(name: str):
+    return tissue_maps(np.random.default_rng(zlib.crc32(name.encode())), SIZE_PX[name], PALETTES[name])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--size", type=int, default=SIZE_PX)
     ap.add_argument("--out", type=Path, default=TEXTURES_DIR)
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for name in PALETTES:
-        save_maps(library_maps(name, args.size), args.out, name)
+        save_maps(library_maps(name), args.out, name)
         print(f"wrote {args.out}/{name}_{{albedo,roughness,bump}}.png")
 
 

@@ -22,6 +22,8 @@ TISSUE = "tissue"
 VERTICES = "{shape}.vertex_positions"
 SENSOR_TO_WORLD = "{sensor}.to_world"
 LIGHT_TO_WORLD = "light.to_world"
+BLOOD = "tissue.bsdf.weight.data"
+BLOOD_REFLECTANCE = [0.50, 0.012, 0.015]  # linear RGB: fresh blood under the scope light, sRGB about (188, 28, 32)
 SENSORS = ("left", "right")
 CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
 
@@ -32,6 +34,18 @@ def tool_key(i: int) -> str:
 
 def principal_point_offset(k: np.ndarray, width_px: int, height_px: int) -> tuple[float, float]:
     return ((width_px / 2 - 0.5) - k[0, 2]) / width_px, ((height_px / 2 - 0.5) - k[1, 2]) / height_px
+
+
+def blood_uv_from_texture_uv(uv_from_xy: np.ndarray, size_mm: float) -> np.ndarray:
+    """Mitsuba's to_uv from the mesh's texture uv to the blood map's (u along x and v along y of the rest
+    surface, 0 to 1 over the patch): a 2D affine, written as Mitsuba reads it from a 4x4 (the
+    translation in the last column)."""
+    texture = np.vstack([uv_from_xy, [0, 0, 1]])
+    patch = np.array([[1 / size_mm, 0, 0.5], [0, 1 / size_mm, 0.5], [0, 0, 1]])
+    a = patch @ np.linalg.inv(texture)
+    m = np.eye(4)
+    m[:2, :2], m[:2, 3] = a[:2, :2], a[:2, 2]
+    return m
 
 
 class MitsubaRenderer:
@@ -50,8 +64,9 @@ class MitsubaRenderer:
         scene = {"type": "scene", "integrator": {"type": "direct"},
                  "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
                            "cutoff_angle": light.cutoff_deg, "beam_width": 0.6 * light.cutoff_deg}}
-        for name, view in zip(SENSORS, views):
-            scene[name] = self._sensor(view.k_render)
+        for i, (name, view) in enumerate(zip(SENSORS, views)):
+            # distinct initial poses: load_dict makes equal dicts (an exactly rectified rig's) one object
+            scene[name] = self._sensor(view.k_render) | {"to_world": mi.ScalarTransform4f().translate([i, 0, 0])}
         scene[TISSUE] = self._meshes[TISSUE]
         scene[TISSUE].set_bsdf(self._tissue_bsdf())
         for i in range(len(world.tool_meshes)):
@@ -66,10 +81,12 @@ class MitsubaRenderer:
         self._tissue_ptr = mi.ShapePtr(self._meshes[TISSUE])
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
+        self._blood = np.zeros((0, 0))  # the blood map last uploaded
 
     def _tissue_bsdf(self):
         """Wet tissue: a plastic-like BSDF (water's film over a diffuse layer) blended per texel between a
-        smooth wet and a rougher dry one by the roughness map, under the bump map's relief."""
+        smooth wet and a rougher dry one by the roughness map, under the bump map's relief; where the
+        world bleeds, blended again with glossy blood by the blood map (updated per frame)."""
         mi, maps, spec = self.mi, self.world.maps, self.world.spec.tissue
 
         def plastic(alpha: float) -> dict:
@@ -84,6 +101,14 @@ class MitsubaRenderer:
                 "bsdf_1": plastic(spec.roughness[1])}
         if spec.bump_mm:
             bsdf = {"type": "bumpmap", "arbitrary": grey(maps.bump, spec.bump_mm), "bsdf": bsdf}
+        blood = self.world.blood
+        if blood is not None:
+            weight = {"type": "bitmap", "bitmap": mi.Bitmap(np.zeros((blood.texels, blood.texels, 1), np.float32)),
+                      "raw": True, "wrap_mode": "clamp",
+                      "to_uv": mi.ScalarTransform4f(blood_uv_from_texture_uv(self.world.tissue.uv_from_xy, blood.size_mm))}
+            film = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.04, "int_ior": 1.36, "nonlinear": True,
+                    "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}}
+            bsdf = {"type": "blendbsdf", "weight": weight, "bsdf_0": bsdf, "bsdf_1": film}
         return mi.load_dict(bsdf)
 
     def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
@@ -117,6 +142,9 @@ class MitsubaRenderer:
         for name, pose in zip(SENSORS, (state.world_from_left, state.world_from_right)):
             p[SENSOR_TO_WORLD.format(sensor=name)] = mi.Transform4f(pose @ CV_TO_MITSUBA_CAMERA)
         p[LIGHT_TO_WORLD] = mi.Transform4f(state.world_from_light)
+        if state.blood is not None and not np.array_equal(state.blood, self._blood):
+            p[BLOOD] = mi.TensorXf(state.blood[..., None])
+            self._blood = state.blood
         p.update()
 
     def render(self, seed: int) -> tuple[np.ndarray, np.ndarray]:

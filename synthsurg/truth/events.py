@@ -21,7 +21,7 @@ from typing import Sequence
 from synthsurg.surgt.format import EVENT_TYPES
 
 REASON_TYPES = {"occluded_tool": "i_o", "hidden": "i_o", "occluded_tissue": "o_o", "out_of_view": "o_f", "motion": "f",
-                "smoke": "s", "highlight": "o"}
+                "smoke": "s", "highlight": "o", "blood": "o"}
 
 
 def runs(flags: Sequence[bool]) -> list[tuple[int, int]]:

@@ -12,6 +12,7 @@ difficult (a human could not label it reliably), when visible and any of:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
@@ -42,7 +43,7 @@ class KeypointFrame:
     visible: bool
     difficult: bool
     reasons: str  # why not visible or difficult: out_of_view, occluded_tool, occluded_tissue, back_facing, motion, hidden,
-    # highlight; smoke (the pipeline's, from the haze)
+    # highlight; smoke, blood (the pipeline's, from the haze and the blood map); span (a short gap in a difficult span)
     box_left: tuple[int, int, int, int] | None
     box_right: tuple[int, int, int, int] | None
 
@@ -121,7 +122,8 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
                      width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
                      rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
                      near_radius_mm: float = 8.0,
-                     more_difficulty: Callable[[list[KeypointFrame]], list[KeypointFrame]] = lambda labels: labels,
+                     more_difficulty: Callable[[list[KeypointFrame], list[MaterialPoint]], list[KeypointFrame]]
+                     = lambda labels, points: labels,
                      ) -> list[MaterialPoint]:
     """n material points on visible, well-textured tissue near the middle of the first frame, and within
     near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there.
@@ -144,7 +146,7 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     picked = rng.choice(pool, size=min(n_candidates, len(pool)), replace=False)
     bary = rng.dirichlet([2.0, 2.0, 2.0], size=len(picked))
     cands = [MaterialPoint(int(f), tuple(map(float, b))) for f, b in zip(picked, bary)]
-    labels = more_difficulty(label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None))
+    labels = more_difficulty(label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None), cands)
     # texture contrast around each point: local standard deviation of the texture's grey level
     grey = cv.cvtColor(texture, cv.COLOR_RGB2GRAY).astype(np.float32) / 255
     win = max(3, texture.shape[0] // 48) | 1
@@ -162,3 +164,24 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     chosen = pick_keypoints([cands[i] for i in keep], scores[keep], positions([cands[i] for i in keep], faces,
                             state.tissue_mm), n, min_separation_mm=3 * spec.sphere_radius_mm)
     return chosen
+
+
+def mark_difficult(labels: list[KeypointFrame], flags, reason: str) -> list[KeypointFrame]:
+    """The visible keypoints whose flag is set become difficult, with `reason` added to their reasons."""
+    return [dataclasses.replace(kf, difficult=True, reasons="+".join(filter(None, (kf.reasons, reason))))
+            if kf.visible and flag else kf for kf, flag in zip(labels, flags)]
+
+
+def short_gaps(frames: list[KeypointFrame], max_gap: int) -> list[int]:
+    """Frames of runs of at most max_gap labelled (visible, not difficult) frames with unlabelled frames on
+    both sides: an annotator marks a difficult span, not every other frame of it."""
+    labelled = [kf.visible and not kf.difficult for kf in frames]
+    out, start = [], None
+    for i, ok in enumerate(labelled):
+        if ok and start is None:
+            start = i
+        if not ok and start is not None:
+            if start > 0 and i - start <= max_gap:
+                out += range(start, i)
+            start = None
+    return out

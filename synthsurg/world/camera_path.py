@@ -66,9 +66,11 @@ def camera_views(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator
         v = keys_v[-1].copy()
         ang = rng.uniform(0, 2 * np.pi)
         step = uniform(rng, spec.move_mm)
-        v[0] += step * np.cos(ang)
-        v[1] += step * np.sin(ang)
-        v[0:2] *= 0.8  # stay near the middle of the tissue patch
+        if np.hypot(v[0] + step * np.cos(ang), v[1] + step * np.sin(ang)) > spec.wander_mm:
+            ang = np.arctan2(-v[1], -v[0]) + rng.uniform(-0.5, 0.5)  # turn back towards the middle
+        v[0:2] += step * np.array([np.cos(ang), np.sin(ang)])
+        r = np.hypot(v[0], v[1])
+        v[0:2] *= min(1.0, spec.wander_mm / max(r, 1e-9))
         lo, hi = spec.distance_mm
         v[2] = np.clip(v[2] + uniform(rng, spec.zoom_mm), 0.7 * lo, 1.3 * hi)
         v[3] = np.clip(v[3] + rng.uniform(-8, 8), *spec.tilt_deg)

@@ -32,11 +32,11 @@ class Palette:
     wet: float  # share of the surface under a wet film
 
 
-PALETTES = {
-    "abdomen": Palette((0.72, 0.30, 0.27), (0.42, 0.07, 0.10), (0.86, 0.72, 0.40), 0.35, 0.25, 6, 0.6),
-    "kidney": Palette((0.55, 0.20, 0.18), (0.35, 0.05, 0.08), (0.88, 0.76, 0.45), 0.25, 0.2, 8, 0.7),
-    "heart": Palette((0.62, 0.22, 0.20), (0.38, 0.06, 0.10), (0.90, 0.80, 0.50), 0.3, 0.15, 7, 0.8),
-    "liver": Palette((0.45, 0.16, 0.13), (0.30, 0.05, 0.06), (0.80, 0.65, 0.38), 0.05, 0.3, 3, 0.5),
+PALETTES = {  # after the real clip: pale serosa under dense red capillaries, cream fat, purple-red organs
+    "abdomen": Palette((0.86, 0.60, 0.63), (0.70, 0.10, 0.14), (0.93, 0.86, 0.72), 0.2, 0.2, 8, 0.6),
+    "kidney": Palette((0.72, 0.42, 0.50), (0.55, 0.08, 0.12), (0.92, 0.82, 0.58), 0.25, 0.2, 8, 0.7),
+    "heart": Palette((0.76, 0.38, 0.38), (0.55, 0.09, 0.13), (0.94, 0.84, 0.56), 0.3, 0.15, 7, 0.8),
+    "liver": Palette((0.52, 0.22, 0.20), (0.36, 0.06, 0.08), (0.80, 0.65, 0.38), 0.05, 0.3, 4, 0.5),
 }
 
 
@@ -58,14 +58,19 @@ def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowe
     return (x - x.min()) / max(float(x.max() - x.min()), 1e-9)
 
 
+def contrast(x: np.ndarray, gain: float) -> np.ndarray:
+    """x's deviations from its mean times gain, around 0.5, clipped to [0, 1]."""
+    return np.clip(0.5 + gain * (x - x.mean()), 0, 1)
+
+
 def vessel_mask(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
     """Branching, meandering vessels in [0, 1], wrapping around the tile's edges: `count` trees of
-    varied calibre and depth (contrast), over four times as many faint capillaries."""
+    varied calibre and depth (contrast), over sixteen times as many fainter capillaries."""
     big = np.zeros((3 * size, 3 * size), np.float32)
     trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512, 0,
               rng.uniform(0.4, 1.0)) for _ in range(count)]
-    trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), size / 512, 2, rng.uniform(0.15, 0.35))
-              for _ in range(4 * count)]
+    trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), size / 512, 2, rng.uniform(0.5, 0.9))
+              for _ in range(16 * count)]
     stack = trees
     while stack:
         p, ang, width, depth, strength = stack.pop()
@@ -90,15 +95,15 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
 
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
     mottle = periodic_noise(rng, size, 1.6, 2)
-    fine = periodic_noise(rng, size, 1.0, size // 16)
+    fine = contrast(periodic_noise(rng, size, 1.5, size // 32), 2.0)  # mm-scale patchiness
     grain = periodic_noise(rng, size, 1.5, size // 64)  # relief: coarser than the colour grain, so no glitter
     fat = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.fat_amount)) * 6, 0, 1)
     blood = np.clip((periodic_noise(rng, size, 1.8, 3) - (1 - palette.blood_amount)) * 4, 0, 1)
     v = vessel_mask(rng, size, palette.vessels)
-    img = np.array(palette.mucosa, np.float32) * (0.65 + 0.45 * mottle[..., None]) * (0.9 + 0.2 * fine[..., None])
+    img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (0.7 + 0.6 * fine[..., None])
     img = img * (1 - fat[..., None]) + np.array(palette.fat, np.float32) * (0.8 + 0.2 * fine[..., None]) * fat[..., None]
     img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
-    img = img * (1 - 0.75 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.75 * v[..., None]
+    img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
     # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
     wet = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.wet)) * 5 + blood, 0, 1)
     relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle

@@ -13,10 +13,11 @@ import numpy as np
 
 from synthsurg.rng import child_rng
 from synthsurg.spec import SceneSpec
+from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
-from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, tissue_maps
+from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, tissue_maps
 from synthsurg.world.tissue import TissueMesh, make_tissue
 from synthsurg.world.tools import ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
@@ -31,6 +32,7 @@ class FrameState:
     world_from_right: np.ndarray
     world_from_light: np.ndarray  # spot light at the scope tip, looking along the view
     contacts: tuple[tuple[float, float, float], ...] = ()  # tool tips pressing the tissue: (x_mm, y_mm, depth_mm)
+    blood: np.ndarray | None = None  # the blood map's coverage (world.blood), None without bleeding
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +46,7 @@ class World:
     passes: tuple[ToolPass, ...]
     poses: np.ndarray  # (n_frames, 4, 4) world-from-left
     target_mm: np.ndarray  # where the camera first looks
+    blood: BloodMap | None = None  # None: no bleeding in this video
 
     @property
     def texture(self) -> np.ndarray:
@@ -97,7 +100,8 @@ class World:
         right = left @ np.linalg.inv(self.rig.right_from_left())
         light = left.copy()
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
-        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts))
+        blood = self.blood.image(t) if self.blood is not None else None
+        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), blood)
 
 
 def build_world(spec: SceneSpec, seed: int, video: int) -> World:
@@ -124,4 +128,14 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     reach = 1.5 * spec.camera.distance_mm[1] * np.tan(np.radians(spec.rig.hfov_deg[1]) / 2) + 20
     passes = sample_passes(spec.tools, times[-1] + 1 / spec.video.fps_hz, target, reach, rng("tools"))
     meshes = tuple(tool_mesh(p.kind, spec.tools.shaft_radius_mm) for p in passes)
-    return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target)
+    return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target,
+                 blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood")))
+
+
+def blood_map(spec: SceneSpec, duration_s: float, target_mm: np.ndarray, surface_z, rng: np.random.Generator
+              ) -> BloodMap | None:
+    bleeds = sample_bleeds(spec.blood, duration_s, target_mm, surface_z, rng)
+    if not bleeds:
+        return None
+    texels = int(np.ceil(spec.tissue.size_mm / spec.blood.texel_mm))
+    return BloodMap(bleeds, spec.tissue.size_mm, texels, 2 * periodic_noise(rng, texels, 2.0, 8) - 1)

@@ -21,6 +21,7 @@ class TissueMesh:
     faces: np.ndarray  # (M, 3) int64
     uv: np.ndarray  # (N, 2) float64
     grid: int  # vertices per side (vertex (i, j) is index i * grid + j)
+    uv_from_xy: np.ndarray  # (2, 3) affine: texture uv of a rest position (x, y, 1)
 
 
 def grid_faces(n: int) -> np.ndarray:
@@ -55,6 +56,7 @@ def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:
     vertices = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
     a = rng.uniform(0, 2 * np.pi)
     rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-    uv = np.stack([x.ravel(), y.ravel()], 1) @ rot.T / spec.texture_mm + rng.uniform(0, 1, 2)
-    return TissueMesh(vertices, grid_faces(n), uv, n)
+    uv_from_xy = np.column_stack([rot / spec.texture_mm, rng.uniform(0, 1, 2)])
+    uv = np.column_stack([x.ravel(), y.ravel(), np.ones(n * n)]) @ uv_from_xy.T
+    return TissueMesh(vertices, grid_faces(n), uv, n, uv_from_xy)
 

@@ -142,3 +142,32 @@ def test_tool_covering_the_keypoint_pixel_means_not_visible():
             elif np.all(patch == 0) and view == 0:
                 clear_seen += 1
     assert covered_seen >= 2 and clear_seen >= 2  # the pass really covered and uncovered the point
+
+
+def test_blood_pool_renders_where_the_blood_map_puts_it():
+    """A pool off the target in x and y (a flipped or shifted map would move it) darkens the pixels around
+    its centre's projection, and only there; an exactly rectified rig renders two distinct views."""
+    import dataclasses
+
+    from synthsurg.world.blood import Bleed, BloodMap
+
+    spec = tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, rig={"rectified": True})
+    world, views, rect, _ = setup(spec)
+    x, y = world.target_mm[:2] + np.array([6.0, 4.0])
+    pool = Bleed(float(x), float(y), -1.0, 1e6, 2.0, 1.0, (1.0, 0.0), 1e9)  # grown to 2 mm at once
+    world = dataclasses.replace(world, blood=BloodMap((pool,), spec.tissue.size_mm, 800, np.zeros((800, 800))))
+    renderer = MitsubaRenderer(world, views, 2, "llvm_ad_rgb")
+    state = world.state(0)
+    renderer.update(dataclasses.replace(state, blood=np.zeros_like(state.blood)))
+    clean = renderer.render(0)
+    renderer.update(state)
+    bloody = renderer.render(0)
+    assert not np.array_equal(clean[0], clean[1])  # the right view is not the left one
+    for view, r_rect in ((0, rect.r1), (1, rect.r2)):
+        changed = np.abs(bloody[view] - clean[view]).sum(-1) > 0.01
+        rows, cols = np.nonzero(changed)
+        _, uv_l, uv_r, _ = to_rectified(np.array([[x, y, world.surface_z(x, y)]]), state.world_from_left, rect)
+        want = ideal_pixel(rect, view, r_rect.T, (uv_l if view == 0 else uv_r)[0], views[view].k_render)
+        assert len(rows) > 10 and np.hypot(cols.mean() - want[0], rows.mean() - want[1]) < 1.0
+        assert np.hypot(cols - want[0], rows - want[1]).max() < 8  # a 4 mm pool at this scale: a few pixels
+        assert (bloody[view][changed][:, 1:] < clean[view][changed][:, 1:]).all(axis=1).mean() > 0.9  # red: less G, B

@@ -102,3 +102,13 @@ def test_tool_passes_follow_the_rate_one_per_slot():
     p = passes(6.0, 30.0)  # 6 per minute over 30 s: 3 passes, one in each 10 s slot
     assert len(p) == 3 and all(10 * i <= q.start_s <= 10 * i + 8 for i, q in enumerate(p))
     assert len(passes(6.0, 4.0)) == 1 and passes(0.0, 60.0) == []  # a short video still gets one; rate 0: none
+
+
+def test_robotic_camera_target_stays_within_its_wander_radius():
+    from synthsurg.spec import CameraSpec
+    from synthsurg.world.camera_path import camera_views
+
+    spec = CameraSpec(path="robotic", move_mm=(30.0, 40.0), wander_mm=10.0, move_s=(0.5, 1.0), hold_s=(0.1, 0.5))
+    views = camera_views(spec, np.arange(0, 60, 0.04), np.random.default_rng(0))
+    r = np.hypot(views[:, 0], views[:, 1])
+    assert r.max() <= 10.0 + 1e-9 and np.ptp(views[:, 0]) > 10.0  # moves across the disc, never out of it

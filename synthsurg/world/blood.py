@@ -1,0 +1,116 @@
+"""Bleeding: pools of blood that well up on the tissue near the target, spread downhill, and are
+suctioned away.
+
+A pool lives on the tissue's rest surface (x, y mm), so it deforms with the tissue; the renderer shows
+its coverage, a map over the patch, as a glossy dark-red film, and the ground truth marks a keypoint
+under a thick enough pool as difficult (its texture is hidden). Pure functions of time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthsurg.rng import uniform
+from synthsurg.spec import BloodSpec
+
+EDGE_MM = 0.4  # width of a pool's soft edge
+SUCTION_S = 1.0  # a suctioned pool shrinks away over this long
+WOBBLE = 0.25  # irregularity of a pool's outline, as a share of its radius
+
+
+@dataclass(frozen=True)
+class Bleed:
+    x_mm: float  # the source, on the rest surface
+    y_mm: float
+    start_s: float
+    rate_mm2_s: float  # pool area growth
+    max_radius_mm: float  # across the flow (the pool is `stretch` times longer downhill)
+    stretch: float
+    downhill: tuple[float, float]  # unit vector
+    end_s: float  # suction starts
+
+    def radius_mm(self, t_s: float) -> float:
+        if t_s < self.start_s:
+            return 0.0
+        r = min(self.max_radius_mm, float(np.sqrt(self.rate_mm2_s * (t_s - self.start_s) / (np.pi * self.stretch))))
+        return r * float(np.clip((self.end_s + SUCTION_S - t_s) / SUCTION_S, 0, 1))
+
+
+def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, surface_z, rng: np.random.Generator
+                  ) -> tuple[Bleed, ...]:
+    """Sources starting at random times, within spec.offset_mm of the target; surface_z(x, y) gives the
+    rest height, whose slope sets which way a pool runs."""
+    out = []
+    for _ in range(int(rng.poisson(np.mean(spec.bleeds_per_min) * duration_s / 60))):
+        r, a = uniform(rng, spec.offset_mm), rng.uniform(0, 2 * np.pi)
+        x, y = float(target_mm[0] + r * np.cos(a)), float(target_mm[1] + r * np.sin(a))
+        slope = np.array([surface_z(x + 1, y) - surface_z(x - 1, y), surface_z(x, y + 1) - surface_z(x, y - 1)])
+        down = -slope / np.linalg.norm(slope) if np.linalg.norm(slope) > 1e-9 else np.array([1.0, 0.0])
+        start, rate, radius, stretch = (rng.uniform(0, duration_s), uniform(rng, spec.rate_mm2_s),
+                                        uniform(rng, spec.max_radius_mm), uniform(rng, spec.stretch))
+        grown_s = np.pi * stretch * radius ** 2 / rate
+        out.append(Bleed(x, y, float(start), rate, radius, stretch, (float(down[0]), float(down[1])),
+                         float(start + grown_s + uniform(rng, spec.hold_s))))
+    return tuple(out)
+
+
+def coverage(x_mm: np.ndarray, y_mm: np.ndarray, t_s: float, bleeds: tuple[Bleed, ...],
+             wobble: np.ndarray | float = 0.0) -> np.ndarray:
+    """Blood coverage in [0, 1] at rest-surface points; wobble in [-1, 1] (same shape) roughens the outlines.
+
+    A pool is the circle of radius r around its source, stretched downhill to half-axes stretch * r along
+    the flow and r across it (its uphill end stays r behind the source), with an EDGE_MM soft edge."""
+    x, y = np.broadcast_arrays(np.asarray(x_mm, np.float64), np.asarray(y_mm, np.float64))
+    out = np.zeros(x.shape, np.float32)
+    for b in bleeds:
+        r = b.radius_mm(t_s)
+        if r <= 0:
+            continue
+        dx, dy = b.downhill
+        cx, cy = b.x_mm + (b.stretch - 1) * r * dx, b.y_mm + (b.stretch - 1) * r * dy
+        along = ((x - cx) * dx + (y - cy) * dy) / b.stretch
+        across = -(x - cx) * dy + (y - cy) * dx
+        d = np.hypot(along, across)
+        np.maximum(out, np.clip((r * (1 + WOBBLE * wobble) - d) / EDGE_MM + 0.5, 0, 1), out=out)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class BloodMap:
+    """Coverage sampled over the tissue patch: texel (i, j) is centred at x = -size/2 + (j + 0.5) texel,
+    y = -size/2 + (i + 0.5) texel (rest surface)."""
+
+    bleeds: tuple[Bleed, ...]
+    size_mm: float
+    texels: int
+    wobble: np.ndarray  # (texels, texels) in [-1, 1]
+
+    @property
+    def texel_mm(self) -> float:
+        return self.size_mm / self.texels
+
+    def centres_mm(self) -> np.ndarray:
+        return -self.size_mm / 2 + (np.arange(self.texels) + 0.5) * self.texel_mm
+
+    def image(self, t_s: float) -> np.ndarray:
+        """(texels, texels) float32 coverage at time t_s."""
+        c = self.centres_mm()
+        out = np.zeros((self.texels, self.texels), np.float32)
+        for b in self.bleeds:  # each pool over its own bounding box only
+            reach = b.radius_mm(t_s) * (1 + WOBBLE) * (2 * b.stretch - 1) + EDGE_MM
+            if reach <= EDGE_MM:
+                continue
+            lo = np.searchsorted(c, [b.x_mm - reach, b.y_mm - reach])
+            hi = np.searchsorted(c, [b.x_mm + reach, b.y_mm + reach])
+            x, y = np.meshgrid(c[lo[0]:hi[0]], c[lo[1]:hi[1]])
+            box = out[lo[1]:hi[1], lo[0]:hi[0]]
+            np.maximum(box, coverage(x, y, t_s, (b,), self.wobble[lo[1]:hi[1], lo[0]:hi[0]]), out=box)
+        return out
+
+    def at(self, x_mm: np.ndarray, y_mm: np.ndarray, t_s: float) -> np.ndarray:
+        """Coverage at rest-surface points, with the outline roughness of their nearest texel."""
+        j = np.clip(((np.asarray(x_mm) + self.size_mm / 2) / self.texel_mm).astype(int), 0, self.texels - 1)
+        i = np.clip(((np.asarray(y_mm) + self.size_mm / 2) / self.texel_mm).astype(int), 0, self.texels - 1)
+        return coverage(x_mm, y_mm, t_s, self.bleeds, self.wobble[i, j])
