@@ -198,10 +198,9 @@ def render_video(spec: SceneSpec, seed: int, job: Job, out: Path, n_keypoints: i
                                                 renderer.first_hits, spec.truth.occlusion_tolerance_mm))
             previous = labels
             on_frame()
-    for k, frames in enumerate(truth):
+    for frames in truth:  # the events stay per frame, as simulated
         for f in short_gaps(frames, spec.truth.span_gap_frames):
             frames[f] = mark_difficult([frames[f]], [True], "span")[0]
-            event_types[k][f] = event_types[k][f] | event_types[k][f - 1]  # the span's events go on through the gap
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(len(points)))
     for k, (name, frames) in enumerate(zip(names, truth)):
         atomic_write_text(tmp / name, gt_to_yaml([kf.gt() for kf in frames]))

@@ -100,11 +100,11 @@ class ToolsSpec:
 @dataclass(frozen=True)
 class BloodSpec:
     bleeds_per_min: Range = _f((0.0, 0.0), 0, 600, "bleeding sources starting per minute of video (mean of the range)")
-    offset_mm: Range = _f((0.0, 15.0), 0, 200, "distance of a source from the target")
-    rate_mm2_s: Range = _f((3.0, 15.0), 0.01, 1e5, "growth of a pool's area")
-    max_radius_mm: Range = _f((3.0, 10.0), 0.1, 100, "half-width a pool grows to (across its flow)")
+    offset_mm: Range = _f((0.0, 10.0), 0, 200, "distance of a source from the target")
+    rate_mm2_s: Range = _f((10.0, 40.0), 0.01, 1e5, "growth of a pool's area")
+    max_radius_mm: Range = _f((2.0, 6.0), 0.1, 100, "half-width a pool grows to (across its flow)")
     stretch: Range = _f((1.0, 2.5), 1, 10, "length over width of a pool, which runs downhill")
-    hold_s: Range = _f((3.0, 10.0), 0, 1000, "how long a grown pool stays before it is suctioned away")
+    hold_s: Range = _f((2.0, 6.0), 0, 1000, "how long a grown pool stays before it is suctioned away")
     texel_mm: float = _f(0.25, 0.01, 10, "resolution of the blood map over the tissue patch")
 
 

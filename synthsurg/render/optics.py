@@ -30,8 +30,8 @@ def vignette_gain(width_px: int, height_px: int, strength: float) -> np.ndarray:
 
 
 def smoke_density(x: np.ndarray, y: np.ndarray, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
-    """Haze density in [0, 1] at image positions given as fractions of the width and height:
-    smooth blobs drifting over time."""
+    """Haze density in [0, 1] at image positions given as fractions of the width and height: the share of
+    light a haze of smooth drifting blobs (their sum the optical depth) scatters, 1 - exp(-depth)."""
     out = np.zeros(np.broadcast(x, y).shape, np.float32)
     for _ in range(6):
         cx, cy, vx, vy = seed_rng.uniform(0, 1, 2).tolist() + seed_rng.uniform(-0.08, 0.08, 2).tolist()
@@ -39,7 +39,7 @@ def smoke_density(x: np.ndarray, y: np.ndarray, t_s: float, seed_rng: np.random.
         bx = (cx + vx * t_s) % 1.4 - 0.2
         by = (cy + vy * t_s) % 1.4 - 0.2
         out += np.exp(-((x - bx) ** 2 + (y - by) ** 2) / (2 * rad ** 2))
-    return np.clip(out / 2, 0, 1)
+    return (1 - np.exp(-out)).astype(np.float32)
 
 
 def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
