@@ -77,8 +77,8 @@ class MotionSpec:
     breathing_slide_mm: Range = _f((0.5, 2.0), 0, 50, "the organ sliding sideways with the diaphragm")
     heartbeat_hz: Range = _f((1.0, 1.5), 0, 5)
     heartbeat_mm: Range = _f((0.0, 0.8), 0, 20, "systolic bulge of the surface")
-    heartbeat_lateral_mm: Range = _f((0.0, 0.3), 0, 20, "systolic contraction towards the heart's centre, with a "
-                                     "half as large twist")
+    heartbeat_lateral_mm: Range = _f((0.0, 0.3), 0, 20, "systolic contraction towards the heart's centre (less "
+                                     "near it), with a half as large twist")
     push_radius_mm: float = _f(7.0, 0.5, 100)
 
 

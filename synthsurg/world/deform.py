@@ -14,6 +14,8 @@ import numpy as np
 from synthsurg.rng import uniform
 from synthsurg.spec import MotionSpec
 
+HEART_CORE_MM = 10.0  # within about this distance of the heart's centre, systole contracts less than elsewhere
+
 
 @dataclass(frozen=True)
 class DeformParams:
@@ -70,8 +72,8 @@ def deform(rest_mm: np.ndarray, t_s: float, p: DeformParams,
     dx, dy = x - hx, y - hy
     g = beat * np.exp(-(dx ** 2 + dy ** 2) / (2 * p.heart_radius_mm ** 2))
     out[:, 2] += p.heartbeat_mm * g
-    if p.heartbeat_lateral_mm:  # contraction (towards the centre) plus a twist half as large, in units of R
-        k = p.heartbeat_lateral_mm * g / p.heart_radius_mm
+    if p.heartbeat_lateral_mm:  # in towards the centre by about heartbeat_lateral_mm, twisted by half that
+        k = p.heartbeat_lateral_mm * g / np.sqrt(dx ** 2 + dy ** 2 + HEART_CORE_MM ** 2)
         out[:, 0] += k * (-dx - 0.5 * dy)
         out[:, 1] += k * (-dy + 0.5 * dx)
     for cx, cy, depth in contacts:

@@ -6,7 +6,7 @@ import pytest
 
 from synthsurg.spec import RigSpec, VideoSpec
 from synthsurg.world.camera_path import look_at
-from synthsurg.world.deform import DeformParams, deform
+from synthsurg.world.deform import HEART_CORE_MM, DeformParams, deform
 from synthsurg.world.rig import ideal_view, make_rig
 from synthsurg.world.tissue import grid_faces
 
@@ -37,8 +37,12 @@ def test_systole_contracts_towards_the_heart_and_twists():
     # the wave max(0, sin)^3 is 1 a quarter period in (t = 0.25 s at 1 Hz)
     out = deform(rest, 0.25, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0))
     g = np.exp(-0.5)  # the Gaussian at r = R
+    c = 10 / np.hypot(10, HEART_CORE_MM)  # 1 / sqrt(2): 10 mm out, as far out as the core
     assert out[0] == pytest.approx([0.0, 0.0, 2.0])  # the centre only bulges
-    assert out[1] == pytest.approx([10.0 - g, 0.5 * g, 2.0 * g])  # in by g mm, twisted by g / 2, bulged by 2 g
+    assert out[1] == pytest.approx([10.0 - g * c, 0.5 * g * c, 2.0 * g])  # in by g c mm, twisted by half, bulged by 2 g
+    far = deform(np.array([[40.0, 0.0, 0.0]]), 0.25, params(breathing_mm=0.0, heartbeat_lateral_mm=1.0,
+                                                            heart_radius_mm=1e6))
+    assert far[0, 0] == pytest.approx(40.0 - 40 / np.hypot(40, HEART_CORE_MM))  # far out: in by nearly the full 1 mm
     assert np.allclose(deform(rest, 0.75, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0)), rest)
 
 
