@@ -2,7 +2,7 @@
 suctioned away.
 
 A pool lives on the tissue's rest surface (x, y mm), so it deforms with the tissue; the renderer shows
-its coverage, a map over the patch, as a glossy dark-red film, and the ground truth marks a keypoint
+its coverage, a map over the patch, as a glossy red film, and the ground truth marks a keypoint
 under a thick enough pool as difficult (its texture is hidden). Pure functions of time.
 """
 

@@ -65,7 +65,7 @@ def contrast(x: np.ndarray, gain: float) -> np.ndarray:
 
 def vessel_mask(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
     """Branching, meandering vessels in [0, 1], wrapping around the tile's edges: `count` trees of
-    varied calibre and depth (contrast), over sixteen times as many fainter capillaries."""
+    varied calibre and depth (contrast), over sixteen times as many finer capillaries."""
     big = np.zeros((3 * size, 3 * size), np.float32)
     trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512, 0,
               rng.uniform(0.4, 1.0)) for _ in range(count)]
