@@ -38,13 +38,14 @@ def smoke_density(x: np.ndarray, y: np.ndarray, t_s: float, seed_rng: np.random.
         rad = seed_rng.uniform(0.15, 0.4)
         bx = (cx + vx * t_s) % 1.4 - 0.2
         by = (cy + vy * t_s) % 1.4 - 0.2
-        out += np.exp(-((x - bx) ** 2 + (y - by) ** 2) / (2 * rad ** 2))
+        out += np.exp(-(x - bx) ** 2 / (2 * rad ** 2)) * np.exp(-(y - by) ** 2 / (2 * rad ** 2))  # separable
     return (1 - np.exp(-out)).astype(np.float32)
 
 
 def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
-    """(H, W, 1) haze density over the image."""
-    x, y = np.meshgrid(np.arange(width_px, dtype=np.float32) / width_px, np.arange(height_px, dtype=np.float32) / height_px)
+    """(H, W, 1) haze density over the image (a row of x against a column of y: each blob is an outer product)."""
+    x = np.arange(width_px, dtype=np.float32)[None, :] / width_px
+    y = np.arange(height_px, dtype=np.float32)[:, None] / height_px
     return smoke_density(x, y, t_s, seed_rng)[..., None]
 
 
@@ -53,16 +54,22 @@ def apply_effects(img: np.ndarray, spec: OpticsSpec, noise_rng: np.random.Genera
     """One 8-bit view -> the endoscope's 8-bit view (before the lens remap); haze: (H, W, 1) smoke density."""
     if not (spec.vignetting or spec.smoke or spec.noise_levels):
         return img
-    x = img.astype(np.float32)
-    if vignette is not None:
-        x *= vignette
+    x = img.astype(np.float32)  # in place from here on: a frame's worth of temporaries costs as much as the maths
+    gain = vignette if haze is None else (1 - haze) if vignette is None else vignette * (1 - haze)
+    if gain is not None:
+        x *= gain
     if haze is not None:
-        x = x * (1 - haze) + 200.0 * haze  # bright grey, scattering the scope light
+        x += 200.0 * haze  # bright grey, scattering the scope light
     if spec.noise_levels:
         # shot noise grows with the signal, read noise does not; std = noise_levels at mid grey (128)
-        std = spec.noise_levels * np.sqrt(0.09 + 0.91 * np.maximum(x, 0) / 128)
-        x += std * noise_rng.standard_normal(x.shape, dtype=np.float32)
-    return np.clip(x + 0.5, 0, 255).astype(np.uint8)
+        noise = np.maximum(x, 0)
+        noise *= 0.91 / 128
+        noise += 0.09
+        np.sqrt(noise, out=noise)
+        noise *= spec.noise_levels * noise_rng.standard_normal(x.shape, dtype=np.float32)
+        x += noise
+    x += 0.5
+    return np.clip(x, 0, 255, out=x).astype(np.uint8)
 
 
 def interlace(current: np.ndarray, previous: np.ndarray | None) -> np.ndarray:

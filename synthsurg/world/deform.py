@@ -52,8 +52,13 @@ def _direction(rng: np.random.Generator, length: float) -> tuple[float, float]:
 
 
 def heartbeat_wave(phase: np.ndarray | float) -> np.ndarray | float:
-    """A sharp systolic pulse in [0, 1] per cycle (phase in radians)."""
-    return np.maximum(0.0, np.sin(phase)) ** 3
+    """Contraction in [0, 1] over the cardiac cycle (phase in radians): 0 at end-diastole, 1 at end-systole.
+
+    A raised cosine: the heart moves over its whole cycle, so the peak speed is pi/2 times the mean (a
+    short systolic pulse reaches several times the mean and passes the motion-difficulty threshold while
+    the mean speed is still low).
+    """
+    return 0.5 - 0.5 * np.cos(phase)
 
 
 def deform(rest_mm: np.ndarray, t_s: float, p: DeformParams,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from synthsurg.render.optics import apply_effects, interlace, next_exposure, smoke_layer, vignette_gain
+from synthsurg.render.optics import apply_effects, interlace, next_exposure, smoke_density, smoke_layer, vignette_gain
 from synthsurg.spec import OpticsSpec
 
 
@@ -39,3 +39,6 @@ def test_smoke_density_in_range_and_drifts():
     a = smoke_layer(64, 48, 0.0, np.random.default_rng(1))
     b = smoke_layer(64, 48, 2.0, np.random.default_rng(1))
     assert a.min() >= 0 and a.max() <= 1 and not np.allclose(a, b)
+    # the truth reads the haze at a keypoint with smoke_density: the layer holds the same values
+    at = smoke_density(np.float32(17 / 64), np.float32(30 / 48), 2.0, np.random.default_rng(1))
+    assert b[30, 17, 0] == pytest.approx(float(at), abs=1e-6)

@@ -75,7 +75,9 @@ def test_raw_frame_remap_points_at_the_projection(scene):
     renderer.update(state)
     rig = world.rig
     n = world.tissue.grid
-    x = state.tissue_mm[[(n // 2) * n + n // 2 + k for k in range(-6, 7, 3)]]
+    # centroids of triangles near the middle (a ray through a vertex or an edge may slip between triangles)
+    mid = (n // 2) * (n - 1) + n // 2  # the triangle whose first corner is the middle vertex
+    x = state.tissue_mm[world.tissue.faces[[mid + k for k in range(-6, 7, 3)]]].mean(axis=1)
     left_from_world = np.linalg.inv(state.world_from_left)
     raw, _ = cv.projectPoints((x @ left_from_world[:3, :3].T + left_from_world[:3, 3]), np.zeros(3), np.zeros(3),
                               rig.k_left, rig.d_left)

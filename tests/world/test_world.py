@@ -34,16 +34,18 @@ def test_breathing_peaks_a_quarter_period_in_and_push_dents():
 
 def test_systole_contracts_towards_the_heart_and_twists():
     rest = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])  # the heart's centre, and a point R = 10 mm away
-    # the wave max(0, sin)^3 is 1 a quarter period in (t = 0.25 s at 1 Hz)
-    out = deform(rest, 0.25, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0))
+    # the raised-cosine wave is 1 half a period in (t = 0.5 s at 1 Hz)
+    out = deform(rest, 0.5, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0))
     g = np.exp(-0.5)  # the Gaussian at r = R
     c = 10 / np.hypot(10, HEART_CORE_MM)  # 1 / sqrt(2): 10 mm out, as far out as the core
     assert out[0] == pytest.approx([0.0, 0.0, 2.0])  # the centre only bulges
     assert out[1] == pytest.approx([10.0 - g * c, 0.5 * g * c, 2.0 * g])  # in by g c mm, twisted by half, bulged by 2 g
-    far = deform(np.array([[40.0, 0.0, 0.0]]), 0.25, params(breathing_mm=0.0, heartbeat_lateral_mm=1.0,
+    far = deform(np.array([[40.0, 0.0, 0.0]]), 0.5, params(breathing_mm=0.0, heartbeat_lateral_mm=1.0,
                                                             heart_radius_mm=1e6))
     assert far[0, 0] == pytest.approx(40.0 - 40 / np.hypot(40, HEART_CORE_MM))  # far out: in by nearly the full 1 mm
-    assert np.allclose(deform(rest, 0.75, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0)), rest)
+    assert np.allclose(deform(rest, 1.0, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0)), rest)
+    quarter = deform(rest, 0.25, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0))
+    assert quarter[0, 2] == pytest.approx(1.0)  # a quarter period in: half contracted
 
 
 def test_grid_faces_are_wound_towards_the_camera():
