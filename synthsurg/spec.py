@@ -88,6 +88,8 @@ class ToolsSpec:
     kind: str = _f("grasper", doc="grasper | probe | mixed")
     shaft_radius_mm: float = _f(2.5, 0.5, 10)
     pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
+    dwell_s: Range = _f((0.0, 0.0), 0, 1000, "tool-tissue interaction: the tip stops beside the target this long "
+                        "mid-pass, swaying by a mm or two (a touching tip presses throughout)")
     height_mm: Range = _f((3.0, 12.0), 0, 100, "tip height over the target while passing")
     offset_mm: Range = _f((0.0, 3.0), 0, 200, "closest approach of the tip's path to the target, sideways")
     touch_fraction: float = _f(0.5, 0, 1, "share of passes that touch and push the tissue")

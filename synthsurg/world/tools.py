@@ -1,7 +1,7 @@
 """Instrument primitives (metallic shaft + jaw tips; an ultrasound probe block) and their passes.
 
 A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
-(optionally dipping to touch and push the tissue) and leaves. Outside its pass a tool is parked far below
+(optionally dipping to touch and push the tissue), optionally dwells there working, and leaves. Outside its pass a tool is parked far below
 the tissue, where no camera sees it.
 """
 
@@ -63,13 +63,24 @@ class ToolPass:
     exit_mm: tuple[float, float, float]
     axis: tuple[float, float, float]  # unit vector from the tip up the shaft
     touch_mm: float  # 0: passes over; > 0: dips this far below the rest surface mid-pass
+    dwell_s: float = 0.0  # of duration_s, spent stopped mid-pass
+
+    SWAY_MM = 1.5  # a hand holding a tool still: it sways along the path by this much at SWAY_HZ
+    SWAY_HZ = 0.5
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s <= self.start_s + self.duration_s
 
     def tip(self, t_s: float, surface_z: float) -> np.ndarray:
-        s = np.clip((t_s - self.start_s) / self.duration_s, 0, 1)
-        p = (1 - s) * np.array(self.entry_mm) + s * np.array(self.exit_mm)
+        travel_s = self.duration_s - self.dwell_s
+        t = t_s - self.start_s
+        dwell_t = np.clip(t - travel_s / 2, 0, self.dwell_s)  # time spent stopped so far
+        s = np.clip((t - dwell_t) / travel_s, 0, 1)
+        a, b = np.array(self.entry_mm), np.array(self.exit_mm)
+        p = (1 - s) * a + s * b
+        if 0 < dwell_t < self.dwell_s:  # the sway fades in and out, so the tip does not jump
+            sway = np.sin(2 * np.pi * self.SWAY_HZ * dwell_t) * np.sin(np.pi * dwell_t / self.dwell_s)
+            p += self.SWAY_MM * sway * (b - a) / np.linalg.norm(b - a)
         if self.touch_mm > 0:
             dip = np.sin(np.pi * s) ** 4  # reaches the surface only around mid-pass
             p[2] = (1 - dip) * p[2] + dip * (surface_z - self.touch_mm)
@@ -84,7 +95,9 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
     passes = []
     for i in range(n):
         kind = spec.kind if spec.kind != "mixed" else str(rng.choice(["grasper", "probe"]))
-        dur = min(uniform(rng, spec.pass_s), duration_s)
+        dwell = uniform(rng, spec.dwell_s)
+        dur = min(uniform(rng, spec.pass_s) + dwell, duration_s)
+        dwell = min(dwell, 0.8 * dur)
         slot = duration_s / n
         start = i * slot + rng.uniform(0, max(slot - dur, 0))
         ang = rng.uniform(0, 2 * np.pi)
@@ -100,7 +113,7 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
         axis = back * np.cos(elev) + np.array([0, 0, np.sin(elev)])
         touch = uniform(rng, spec.push_mm) if rng.random() < spec.touch_fraction else 0.0
         passes.append(ToolPass(kind, float(start), float(dur), tuple(map(float, entry)), tuple(map(float, exit_)),
-                               tuple(map(float, axis)), float(touch)))
+                               tuple(map(float, axis)), float(touch), float(dwell)))
     return passes
 
 

@@ -110,6 +110,21 @@ def test_tool_passes_follow_the_rate_one_per_slot():
     assert len(passes(6.0, 4.0)) == 1 and passes(0.0, 60.0) == []  # a short video still gets one; rate 0: none
 
 
+def test_a_dwelling_tool_stops_mid_pass_and_presses_throughout():
+    from synthsurg.world.tools import ToolPass
+
+    # 4 s of travel from x = -40 to 40 mm at 20 mm/s, stopped 2 s at x = 0 after the first 2 s
+    tp = ToolPass("grasper", 10.0, 6.0, (-40.0, 0.0, 5.0), (40.0, 0.0, 5.0), (0.0, 0.0, 1.0), 2.0, 2.0)
+    assert tp.tip(11.0, 0.0)[0] == pytest.approx(-20.0)  # travelling
+    assert tp.tip(15.0, 0.0)[0] == pytest.approx(20.0)  # travelling again, 2 s later than without the dwell
+    during = np.array([tp.tip(t, 0.0) for t in np.linspace(12.0, 14.0, 41)])
+    assert np.abs(during[:, 0]).max() <= ToolPass.SWAY_MM and np.ptp(during[:, 0]) > 1.0  # sways around x = 0
+    assert np.allclose(during[:, 1:], [0.0, -2.0])  # pressed 2 mm below the surface (z = 0) all along
+    assert np.allclose(tp.tip(12.0 + 1e-6, 0.0), tp.tip(12.0, 0.0), atol=1e-4)  # no jump into the dwell
+    assert np.allclose(tp.tip(14.0 + 1e-6, 0.0), tp.tip(14.0 - 1e-6, 0.0), atol=1e-4)  # nor out of it
+    assert tp.active(15.9) and not tp.active(16.1)
+
+
 def test_robotic_camera_target_stays_within_its_wander_radius():
     from synthsurg.spec import CameraSpec
     from synthsurg.world.camera_path import camera_views
