@@ -1,8 +1,8 @@
 """Instrument primitives (metallic shaft + jaw tips; an ultrasound probe block) and their passes.
 
 A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
-(optionally dipping to touch and push the tissue), optionally dwells there working, and leaves. Outside its pass a tool is parked far below
-the tissue, where no camera sees it.
+(optionally dipping to touch and push the tissue, optionally stopping there a while to work) and
+leaves. Outside its pass a tool is parked far below the tissue, where no camera sees it.
 """
 
 from __future__ import annotations
