@@ -1,7 +1,7 @@
 # In-vivo porcine abdomen seen through a handheld laparoscope (tremor, drift), with instruments
 # touching and pushing the tissue (SurgT test case 5). Native 720x288 at 25 Hz.
 video: {width_px: 720, height_px: 288, fps_hz: 25, n_frames: 750, spp: 2}
-tissue: {texture: abdomen}
+tissue: {texture: abdomen, lobes: 12}
 motion: {breathing_mm: [2.0, 4.0]}
 tools: {passes_per_min: [4, 8], kind: grasper, pass_s: [2.0, 4.0], dwell_s: [0.5, 2.0], height_mm: [0.5, 4.0], touch_fraction: 1.0,
         push_mm: [2.0, 4.0], offset_mm: [0, 4]}

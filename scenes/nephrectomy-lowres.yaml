@@ -1,7 +1,7 @@
 # Robotic partial nephrectomy, in-vivo human: deforming tissue, graspers passing and pushing, a
 # slowly moving robotic camera (SurgT validation case 3). Native 480x270 at 25 Hz.
 video: {width_px: 480, height_px: 270, fps_hz: 25, n_frames: 750, spp: 2}
-tissue: {palette: kidney, texture_px: 1024}
+tissue: {palette: kidney, texture_px: 1024, lobes: 10}
 motion: {breathing_mm: [1.5, 3.0], breathing_slide_mm: [1.5, 3.0]}
 tools: {passes_per_min: [10, 16], kind: grasper, pass_s: [1.5, 3.0], height_mm: [1.0, 6.0], touch_fraction: 0.7}
 camera: {path: robotic, distance_mm: [50, 80], move_s: [2.0, 4.0], hold_s: [2.0, 5.0], move_mm: [6, 14],

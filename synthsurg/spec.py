@@ -60,6 +60,12 @@ class TissueSpec:
     folds: int = _f(0, 0, 10, "sets of parallel folds")
     fold_amp_mm: Range = _f((0.3, 1.2), 0, 20)
     fold_period_mm: Range = _f((10.0, 25.0), 1, 200)
+    lobes: int = _f(0, 0, 50, "rounded ridges lying over the surface (bowel loops, fat lobes): their steep flanks "
+                    "and creases are depth edges, so what a box shows changes as the view moves")
+    lobe_radius_mm: Range = _f((5.0, 10.0), 0.5, 100, "half width of a lobe")
+    lobe_height_mm: Range = _f((3.0, 8.0), 0, 100)
+    lobe_length_mm: Range = _f((20.0, 60.0), 0, 500, "length of a lobe's straight part (capsule-shaped ends)")
+    lobe_bend_per_mm: Range = _f((-0.02, 0.02), -1, 1, "curvature of a lobe's centre line")
     texture: str = _f("procedural", doc="procedural (drawn per video) | a library texture in textures/ (kidney, ...)")
     palette: str = _f("abdomen", doc="colours of a procedural texture: abdomen | kidney | heart | liver")
     texture_px: int = _f(1024, 32, 8192, "procedural texture size")

@@ -16,6 +16,7 @@ import numpy as np
 from synthsurg.render.mitsuba_env import import_mitsuba
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
+from synthsurg.world.tools import PART_RGB
 
 # parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
 TISSUE = "tissue"
@@ -59,7 +60,8 @@ class MitsubaRenderer:
         self.width_px, self.height_px = world.rig.width_px, world.rig.height_px
         self._meshes = {TISSUE: self._mesh(TISSUE, world.tissue.vertices_mm, world.tissue.faces, world.tissue.uv)}
         for i, tm in enumerate(world.tool_meshes):
-            self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, None)
+            uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)])  # its texel in PART_RGB
+            self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, uv)
         light = world.spec.light
         scene = {"type": "scene", "integrator": {"type": "direct"},
                  "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
@@ -69,12 +71,14 @@ class MitsubaRenderer:
             scene[name] = self._sensor(view.k_render) | {"to_world": mi.ScalarTransform4f().translate([i, 0, 0])}
         scene[TISSUE] = self._meshes[TISSUE]
         scene[TISSUE].set_bsdf(self._tissue_bsdf())
+        parts = {"type": "bitmap", "bitmap": mi.Bitmap(np.array([PART_RGB], np.float32)), "raw": True,
+                 "filter_type": "nearest"}
         for i in range(len(world.tool_meshes)):
             m = self._meshes[tool_key(i)]
-            # dark brushed metal: rough enough that the scope light alone shows its shape; dark, since it
-            # comes 3-10x closer to the light than the tissue
-            m.set_bsdf(mi.load_dict({"type": "principled", "base_color": {"type": "rgb", "value": [0.10, 0.10, 0.11]},
-                                     "metallic": 0.7, "roughness": 0.35, "specular": 0.5}))
+            # brushed metal and black insulation, coloured per part: rough enough that the scope light alone
+            # shows its shape; darker than tissue, since it comes 3-10x closer to the light
+            m.set_bsdf(mi.load_dict({"type": "principled", "base_color": parts, "metallic": 0.7, "roughness": 0.35,
+                                     "specular": 0.5}))
             scene[tool_key(i)] = m
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)

@@ -89,7 +89,7 @@ class World:
         t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
         tools, contacts = [], []
         for mesh, tp in zip(self.tool_meshes, self.passes):
-            v, tip = tool_vertices(mesh, tp, t, self.surface_z(*self.target_mm[:2]))
+            v, tip = tool_vertices(mesh, tp, t, self.surface_z)
             tools.append(v.astype(np.float32).astype(np.float64))
             if tp.active(t):
                 depth = self.surface_z(tip[0], tip[1]) - tip[2]

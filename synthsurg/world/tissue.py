@@ -1,4 +1,4 @@
-"""Procedural tissue surface: a heightfield patch (mm) with organ-like curvature, bulges and folds.
+"""Procedural tissue surface: a heightfield patch (mm) with organ-like curvature, bulges, folds and lobes.
 
 The rest surface z = h(x, y) lies under a camera looking down -z; the (tiling) texture repeats every
 texture_mm, at a random offset and rotation. Triangles are wound so that normals point up (+z),
@@ -45,7 +45,25 @@ def height_mm(x: np.ndarray, y: np.ndarray, spec: TissueSpec, rng: np.random.Gen
         s = x * np.cos(ang) + y * np.sin(ang)
         envelope = np.exp(-((x * np.sin(ang) - y * np.cos(ang)) ** 2) / (2 * (0.4 * half) ** 2))
         z += uniform(rng, spec.fold_amp_mm) * envelope * np.sin(2 * np.pi * s / period + rng.uniform(0, 2 * np.pi))
-    return z
+    lobes = np.zeros_like(z)
+    for _ in range(spec.lobes):
+        centre = rng.uniform(-0.6, 0.6, 2) * half
+        lobes = np.maximum(lobes, lobe_mm(x, y, centre, rng.uniform(0, np.pi), uniform(rng, spec.lobe_bend_per_mm),
+                                          uniform(rng, spec.lobe_length_mm), uniform(rng, spec.lobe_radius_mm),
+                                          uniform(rng, spec.lobe_height_mm)))
+    return z + lobes
+
+
+def lobe_mm(x: np.ndarray, y: np.ndarray, centre_mm, angle_rad: float, bend_per_mm: float, length_mm: float,
+            radius_mm: float, height_mm: float) -> np.ndarray:
+    """Height of a lobe over the surface: a half-elliptic cross-section (steep at its edge: a depth edge
+    and a crease) around a bent centre line through centre_mm along angle_rad, with rounded ends."""
+    dx, dy = x - centre_mm[0], y - centre_mm[1]
+    s = dx * np.cos(angle_rad) + dy * np.sin(angle_rad)  # along the line
+    d = -dx * np.sin(angle_rad) + dy * np.cos(angle_rad) - 0.5 * bend_per_mm * s ** 2  # across it
+    beyond = np.maximum(np.abs(s) - length_mm / 2, 0)
+    e2 = (d ** 2 + beyond ** 2) / radius_mm ** 2
+    return height_mm * np.sqrt(np.maximum(1 - e2, 0))
 
 
 def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:

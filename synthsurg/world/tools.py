@@ -1,4 +1,4 @@
-"""Instrument primitives (metallic shaft + jaw tips; an ultrasound probe block) and their passes.
+"""Instrument primitives (a black shaft with steel jaws; an ultrasound probe block) and their passes.
 
 A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
 (optionally dipping to touch and push the tissue, optionally stopping there a while to work) and
@@ -8,6 +8,7 @@ leaves. Outside its pass a tool is parked far below the tissue, where no camera 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from synthsurg.spec import ToolsSpec
 
 PARK_MM = np.array([0.0, 0.0, -1.0e4])
 SHAFT_MM = 220.0
+# the parts' linear RGB base colours: a black insulated shaft, bare steel jaws, a grey plastic probe
+SHAFT, JAW, PROBE = 0, 1, 2
+PART_RGB = ((0.02, 0.02, 0.022), (0.45, 0.45, 0.47), (0.12, 0.12, 0.13))
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,13 +27,15 @@ class ToolMesh:
     kind: str
     vertices_mm: np.ndarray  # local frame: tip at the origin, shaft along +z
     faces: np.ndarray
+    part: np.ndarray  # (N,) int: which part (SHAFT, JAW, PROBE) each vertex belongs to (parts share no vertex)
 
 
-def _merge(parts) -> tuple[np.ndarray, np.ndarray]:
+def _merge(parts, kinds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     import trimesh
 
     m = trimesh.util.concatenate(parts)
-    return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)
+    part = np.concatenate([np.full(len(p.vertices), k) for p, k in zip(parts, kinds)])
+    return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64), part
 
 
 def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
@@ -41,7 +47,7 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
     if kind == "probe":  # a rounded block with the transducer face at the tip
         block = trimesh.creation.box(extents=[3.2 * r, 5.5 * r, 8.0])
         block.apply_translation([0, 0, 4.0])
-        v, f = _merge([shaft, block])
+        v, f, part = _merge([shaft, block], [SHAFT, PROBE])
     else:
         jaws = []
         for side in (-1, 1):
@@ -50,8 +56,8 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
             jaw.apply_transform(rot)
             jaw.apply_translation([side * 0.6 * r, 0, 5.0])
             jaws.append(jaw)
-        v, f = _merge([shaft, *jaws])
-    return ToolMesh(kind, v, f)
+        v, f, part = _merge([shaft, *jaws], [SHAFT, JAW, JAW])
+    return ToolMesh(kind, v, f, part)
 
 
 @dataclass(frozen=True)
@@ -67,11 +73,13 @@ class ToolPass:
 
     SWAY_MM = 1.5  # a hand holding a tool still: it sways along the path by this much at SWAY_HZ
     SWAY_HZ = 0.5
+    CLEARANCE_MM = 0.5  # a passing tip rides over tissue higher than its path by at least this much
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s <= self.start_s + self.duration_s
 
-    def tip(self, t_s: float, surface_z: float) -> np.ndarray:
+    def tip(self, t_s: float, surface_z: Callable[[float, float], float]) -> np.ndarray:
+        """The tip's position; surface_z gives the rest height of the tissue under (x, y)."""
         travel_s = self.duration_s - self.dwell_s
         t = t_s - self.start_s
         dwell_t = np.clip(t - travel_s / 2, 0, self.dwell_s)  # time spent stopped so far
@@ -81,9 +89,11 @@ class ToolPass:
         if 0 < dwell_t < self.dwell_s:  # the sway fades in and out, so the tip does not jump
             sway = np.sin(2 * np.pi * self.SWAY_HZ * dwell_t) * np.sin(np.pi * dwell_t / self.dwell_s)
             p += self.SWAY_MM * sway * (b - a) / np.linalg.norm(b - a)
+        under = surface_z(p[0], p[1])
+        p[2] = max(p[2], under + self.CLEARANCE_MM)  # over a lobe or a bump, not through it
         if self.touch_mm > 0:
             dip = np.sin(np.pi * s) ** 4  # reaches the surface only around mid-pass
-            p[2] = (1 - dip) * p[2] + dip * (surface_z - self.touch_mm)
+            p[2] = (1 - dip) * p[2] + dip * (under - self.touch_mm)
         return p
 
 
@@ -127,7 +137,8 @@ def rotation_to(axis: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(z, x), z], 1)
 
 
-def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: float) -> tuple[np.ndarray, np.ndarray]:
+def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable[[float, float], float]
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """World vertices of a tool at time t, and its tip (parked far away when not in its pass)."""
     if not tp.active(t_s):
         return mesh.vertices_mm + PARK_MM, PARK_MM

@@ -4,11 +4,11 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.spec import RigSpec, VideoSpec
+from synthsurg.spec import RigSpec, TissueSpec, VideoSpec
 from synthsurg.world.camera_path import look_at
 from synthsurg.world.deform import HEART_CORE_MM, DeformParams, deform
 from synthsurg.world.rig import ideal_view, make_rig
-from synthsurg.world.tissue import grid_faces
+from synthsurg.world.tissue import grid_faces, lobe_mm, make_tissue
 
 
 def params(**kw):
@@ -57,6 +57,26 @@ def test_grid_faces_are_wound_towards_the_camera():
     assert len(f) == 2 * (n - 1) ** 2 and np.all(normals[:, 2] > 0) and np.allclose(normals[:, :2], 0)
 
 
+def test_a_lobe_is_a_half_ellipse_across_a_bent_line_with_rounded_ends():
+    # along y (90 deg) through (10, 5): 20 mm straight, 4 mm half width, 3 mm high
+    x = np.array([10.0, 12.0, 10.0, 14.5, 10.0])
+    y = np.array([5.0, 5.0, 17.0, 5.0, 19.5])
+    h = lobe_mm(x, y, (10.0, 5.0), np.pi / 2, 0.0, 20.0, 4.0, 3.0)
+    # centre; 2 mm across (e = 1/2); 2 mm past the straight part's end; beyond the flank; beyond the end
+    assert h == pytest.approx([3.0, 3.0 * np.sqrt(0.75), 3.0 * np.sqrt(0.75), 0.0, 0.0])
+    # bent by 0.1 / mm along x: the ridge follows y = 0.05 x^2
+    bent = lobe_mm(np.array([4.0, 4.0]), np.array([0.8, 0.0]), (0.0, 0.0), 0.0, 0.1, 20.0, 4.0, 3.0)
+    assert bent == pytest.approx([3.0, 3.0 * np.sqrt(1 - 0.8 ** 2 / 16)])
+
+
+def test_lobes_stand_on_the_surface():
+    flat = dict(dome_mm=(0.0, 0.0), bumps=0, grid=101, size_mm=100.0, lobe_height_mm=(5.0, 5.0),
+                lobe_radius_mm=(10.0, 10.0))
+    z = make_tissue(TissueSpec(**flat, lobes=3), np.random.default_rng(0)).vertices_mm[:, 2]
+    assert z.min() == 0.0 and 4.9 < z.max() <= 5.0  # no lobe adds to another: the highest is one lobe's top
+    assert np.array_equal(make_tissue(TissueSpec(**flat), np.random.default_rng(0)).vertices_mm[:, 2], np.zeros(101 ** 2))
+
+
 def test_look_at_puts_the_target_on_the_optical_axis():
     pose = look_at(np.array([10.0, 5.0, 60.0]), np.array([0.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
     cam = np.linalg.inv(pose)
@@ -97,6 +117,18 @@ def test_pose_between_frames_is_interpolated():
     assert w.state(2, 0.5).t_s == pytest.approx(2.5 / 25)
 
 
+def test_graspers_have_a_black_shaft_and_steel_jaws():
+    from synthsurg.world.tools import JAW, PROBE, SHAFT, tool_mesh
+
+    g = tool_mesh("grasper", 2.5)
+    assert len(g.part) == len(g.vertices_mm) and set(g.part) == {SHAFT, JAW}
+    assert g.vertices_mm[g.part == JAW, 2].max() < 11.0  # 10 mm jaws at the tip
+    assert g.vertices_mm[g.part == SHAFT, 2].max() == pytest.approx(220.0)
+    p = tool_mesh("probe", 4.0)
+    assert np.all(p.part[p.vertices_mm[:, 2] > 8.5] == SHAFT)  # the 8 mm block is grey plastic
+    assert np.all(p.part[p.vertices_mm[:, 2] < 5.5] == PROBE)
+
+
 def test_tool_passes_follow_the_rate_one_per_slot():
     from synthsurg.spec import ToolsSpec
     from synthsurg.world.tools import sample_passes
@@ -115,14 +147,20 @@ def test_a_dwelling_tool_stops_mid_pass_and_presses_throughout():
 
     # 4 s of travel from x = -40 to 40 mm at 20 mm/s, stopped 2 s at x = 0 after the first 2 s
     tp = ToolPass("grasper", 10.0, 6.0, (-40.0, 0.0, 5.0), (40.0, 0.0, 5.0), (0.0, 0.0, 1.0), 2.0, 2.0)
-    assert tp.tip(11.0, 0.0)[0] == pytest.approx(-20.0)  # travelling
-    assert tp.tip(15.0, 0.0)[0] == pytest.approx(20.0)  # travelling again, 2 s later than without the dwell
-    during = np.array([tp.tip(t, 0.0) for t in np.linspace(12.0, 14.0, 41)])
+    flat = lambda x, y: 0.0  # noqa: E731
+    assert tp.tip(11.0, flat)[0] == pytest.approx(-20.0)  # travelling
+    assert tp.tip(15.0, flat)[0] == pytest.approx(20.0)  # travelling again, 2 s later than without the dwell
+    during = np.array([tp.tip(t, flat) for t in np.linspace(12.0, 14.0, 41)])
     assert np.abs(during[:, 0]).max() <= ToolPass.SWAY_MM and np.ptp(during[:, 0]) > 1.0  # sways around x = 0
     assert np.allclose(during[:, 1:], [0.0, -2.0])  # pressed 2 mm below the surface (z = 0) all along
-    assert np.allclose(tp.tip(12.0 + 1e-6, 0.0), tp.tip(12.0, 0.0), atol=1e-4)  # no jump into the dwell
-    assert np.allclose(tp.tip(14.0 + 1e-6, 0.0), tp.tip(14.0 - 1e-6, 0.0), atol=1e-4)  # nor out of it
+    assert np.allclose(tp.tip(12.0 + 1e-6, flat), tp.tip(12.0, flat), atol=1e-4)  # no jump into the dwell
+    assert np.allclose(tp.tip(14.0 + 1e-6, flat), tp.tip(14.0 - 1e-6, flat), atol=1e-4)  # nor out of it
     assert tp.active(15.9) and not tp.active(16.1)
+    # without touching, over an 8 mm lobe at -30 < x < -10 the tip (5 mm over the target) rides 0.5 mm over it
+    over = ToolPass("grasper", 10.0, 4.0, (-40.0, 0.0, 5.0), (40.0, 0.0, 5.0), (0.0, 0.0, 1.0), 0.0)
+    lobe = lambda x, y: 8.0 if -30 < x < -10 else 0.0  # noqa: E731
+    assert over.tip(11.0, lobe) == pytest.approx([-20.0, 0.0, 8.5])
+    assert over.tip(10.4, lobe) == pytest.approx([-32.0, 0.0, 5.0])  # before it: on its path
 
 
 def test_robotic_camera_target_stays_within_its_wander_radius():
