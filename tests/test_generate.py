@@ -13,10 +13,10 @@ from synthsurg.cli import main
 from synthsurg.errors import InputError
 from synthsurg.files import sha256_of
 from synthsurg.pipeline import generate
-from synthsurg.video import read_frames
 from synthsurg.surgt.format import read_config
 from synthsurg.surgt.protocol import load_video
 from synthsurg.surgt.rectify import stereo_rectify
+from synthsurg.video import read_frames
 from tests.conftest import ALL_OPTICS, tiny_spec
 
 
