@@ -199,7 +199,7 @@ class MitsubaRenderer:
 
     def surface_hits(self, origins: np.ndarray, directions: np.ndarray):
         """First surface along each ray: (distance, inf for none; what, 0 tissue, i + 1 tool i, -1 none;
-        triangle index; its (u, v), the point being (1 - u - v) p0 + u p1 + v p2)."""
+        triangle index, -1 for none; its (u, v), the point being (1 - u - v) p0 + u p1 + v p2)."""
         import drjit as dr
 
         mi = self.mi
@@ -214,8 +214,12 @@ class MitsubaRenderer:
         what[np.array(pi.shape == self._tissue_ptr, bool)] = 0
         for i, ptr in enumerate(self._tool_ptrs):
             what[np.array(pi.shape == ptr, bool)] = i + 1
-        t[what < 0] = np.inf
-        return t, what, np.array(pi.prim_index, np.int64), np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
+        miss = what < 0
+        t[miss] = np.inf
+        face = np.array(pi.prim_index).astype(np.int64)  # a missed ray's triangle and (u, v) are undefined
+        uv = np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
+        face[miss], uv[miss] = -1, 0.0
+        return t, what, face, uv
 
     def first_hits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance to the first surface along each ray (inf: none) and what it hit (0 tissue, i + 1 tool i, -1)."""
