@@ -71,12 +71,38 @@ class TissueSpec:
     lobe_bend_per_mm: Range = _f((-0.02, 0.02), -1, 1, "curvature of a lobe's centre line")
     texture: str = _f("procedural", doc="procedural (drawn per video) | a library texture in synthsurg/textures/ "
                       "(kidney, ...)")
-    palette: str = _f("abdomen", doc="colours of a procedural texture: abdomen | kidney | heart | liver")
+    palette: str = _f("abdomen", doc="colours of a procedural texture: abdomen | kidney | heart | liver | bowel | fat | fascia | peritoneum")
     texture_px: int = _f(1024, 32, 8192, "procedural texture size")
     texture_mm: float = _f(70.0, 1, 10000, "size of one (tiling) texture on the tissue; placed per video at a "
                            "random offset and rotation")
     roughness: Range = _f((0.08, 0.30), 0.01, 1, "specular roughness (alpha) under the wet film, and of dry tissue")
     bump_mm: float = _f(0.08, 0, 10, "relief of the bump map")
+
+
+@dataclass(frozen=True)
+class OrgansSpec:
+    """Organs lying on the tissue bed (the abdominal wall and peritoneum), each its own mesh and material:
+    their edges are real depth discontinuities and the bed between them lies deeper, darker under the
+    scope light. Breathing slides each over the bed by its own amount. All counts 0: the bed alone."""
+
+    solid: int = _f(0, 0, 4, "smooth, glossy solid organs (liver/kidney-like), half-ellipsoids with sparse large vessels")
+    solid_radius_mm: Range = _f((25.0, 45.0), 2, 300, "half axes of a solid organ's footprint")
+    solid_height_mm: Range = _f((8.0, 16.0), 0.5, 100)
+    solid_texture: str = _f("liver", doc="library texture of the solid organs (liver, kidney, heart, ...)")
+    bowel: int = _f(0, 0, 12, "bowel loops: bent tubes with haustra-like constrictions")
+    bowel_radius_mm: Range = _f((8.0, 13.0), 0.5, 50)
+    bowel_length_mm: Range = _f((50.0, 110.0), 5, 500)
+    haustra_period_mm: Range = _f((7.0, 12.0), 1, 100, "spacing of the folds along a loop")
+    fat: int = _f(0, 0, 12, "clusters of fat lobules (yellow, less glossy)")
+    fat_lobules: int = _f(9, 1, 40, "lobules per cluster")
+    fat_radius_mm: Range = _f((3.0, 6.0), 0.5, 50)
+    fascia: int = _f(0, 0, 6, "thin whitish sheets of fascia/peritoneum with fine vessels, draped over what lies below")
+    fascia_radius_mm: Range = _f((12.0, 25.0), 1, 200)
+    spread_mm: float = _f(40.0, 0, 500, "organs are placed within this distance of the patch's middle")
+    slide_mm: Range = _f((0.5, 2.5), 0, 50, "each organ's own breathing slide over the bed")
+    hue_deg: Range = _f((-6.0, 6.0), -180, 180, "domain randomisation per video: hue shift of every texture")
+    saturation: Range = _f((0.85, 1.15), 0, 4, "per video: saturation gain of every texture")
+    gloss: Range = _f((0.8, 1.25), 0.1, 10, "per video: divides every specular roughness (higher: glossier)")
 
 
 @dataclass(frozen=True)
@@ -95,7 +121,9 @@ class MotionSpec:
 @dataclass(frozen=True)
 class ToolsSpec:
     passes_per_min: Range = _f((4.0, 8.0), 0, 120, "instrument passes over the target per minute of video")
-    kind: str = _f("grasper", doc="grasper | probe | mixed")
+    kind: str = _f("grasper", doc="grasper (Cadiere) | maryland | hook | suction | clip_applier | probe | mixed (grasper "
+                   "or probe) | instruments (any of the first five, drawn per pass)")
+    jaw_hz: Range = _f((0.0, 0.0), 0, 20, "jawed instruments open and close their jaws this often while in view")
     shaft_radius_mm: float = _f(2.5, 0.5, 10)
     pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
     dwell_s: Range = _f((0.0, 0.0), 0, 1000, "tool-tissue interaction: the tip stops beside the target this long "
@@ -185,6 +213,7 @@ class SceneSpec:
     video: VideoSpec = field(default_factory=VideoSpec)
     rig: RigSpec = field(default_factory=RigSpec)
     tissue: TissueSpec = field(default_factory=TissueSpec)
+    organs: OrgansSpec = field(default_factory=OrgansSpec)
     motion: MotionSpec = field(default_factory=MotionSpec)
     tools: ToolsSpec = field(default_factory=ToolsSpec)
     blood: BloodSpec = field(default_factory=BloodSpec)
@@ -195,8 +224,8 @@ class SceneSpec:
 
 
 _CHOICES = {("video", "stack"): ("horizontal", "vertical"),
-            ("video", "x264_preset"): ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"), ("tools", "kind"): ("grasper", "probe", "mixed"),
-            ("tissue", "palette"): ("abdomen", "kidney", "heart", "liver"),
+            ("video", "x264_preset"): ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"), ("tools", "kind"): ("grasper", "maryland", "hook", "suction", "clip_applier", "probe", "mixed", "instruments"),
+            ("tissue", "palette"): ("abdomen", "kidney", "heart", "liver", "bowel", "fat", "fascia", "peritoneum"),
             ("camera", "path"): ("static", "robotic", "handheld")}
 
 
@@ -270,11 +299,11 @@ def _convert(hint, value, key: str, source: str):
 
 def spec_from_dict(raw: dict, source: str = "spec") -> SceneSpec:
     spec = _build(SceneSpec, raw, "", source)
-    texture = spec.tissue.texture
-    if texture != "procedural" and not (TEXTURES_DIR / f"{texture}_albedo.png").is_file():
-        known = sorted(p.name.rsplit("_", 1)[0] for p in TEXTURES_DIR.glob("*_albedo.png"))
-        raise InputError(f"{source}: tissue.texture = {texture!r}: not in {TEXTURES_DIR} "
-                         f"(procedural, {', '.join(known)})")
+    for key, texture in (("tissue.texture", spec.tissue.texture), ("organs.solid_texture", spec.organs.solid_texture)):
+        if (texture != "procedural" or key != "tissue.texture") and not (
+                is_name(texture) and (TEXTURES_DIR / f"{texture}_albedo.png").is_file()):
+            known = sorted(p.name.rsplit("_", 1)[0] for p in TEXTURES_DIR.glob("*_albedo.png"))
+            raise InputError(f"{source}: {key} = {texture!r}: not in {TEXTURES_DIR} (procedural, {', '.join(known)})")
     v = spec.video
     if v.width_px % 2 or v.height_px % 2:
         raise InputError(f"{source}: video.width_px and video.height_px must be even for H.264 (yuv420p), "

@@ -14,7 +14,8 @@ Checks, per video and keypoint and frame:
 With dense.npz (and tracks.npz), per frame:
   - each seen track point lies on the surface (tissue or tool i) the dense shape map shows around it;
   - the forward flow at each track point seen in both frames (bilinear, between pixels of its own
-    surface) is the track's displacement, and the dense depth there is the track's depth;
+    surface on one side of any depth edge) is the track's displacement (within 0.1 px + 1 % of it), and
+    the dense depth there is the track's depth;
   - tracks agree with disparity: x_left - x_right = f * B / depth;
   - the rendered images agree with the flow, forward and backward: warping the other rectified left
     frame back by the GT flow (on tissue in both frames, away from tools, gain-matched, median
@@ -47,7 +48,9 @@ from synthsurg.surgt.protocol import load_video
 ROW_TOL_PX = 1e-6
 POINT_TOL_MM = 1e-5
 FLOW_TOL_PX = 0.1  # bilinear interpolation of the per-pixel flow between pixel centres
+FLOW_TOL_REL = 0.01  # plus this share of the motion: a fast, curved surface's flow varies with depth across a pixel
 DEPTH_TOL = 0.01  # relative, likewise
+EDGE_SPREAD = 0.01  # relative depth spread over a pixel's four neighbours above which they straddle a depth edge
 DISPARITY_TOL_PX = 1e-3  # float32 storage of the track positions
 TOOL_MARGIN_PX = 4  # images are compared away from tools (interlacing and motion blur mix frames)
 INFORMATIVE = 1.1  # the images are judged where some 2 px move of the flow fits 10% worse...
@@ -177,6 +180,18 @@ def _surface_around(shape: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.where(same, s[i, j], -2)
 
 
+def _smooth_around(depth: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Whether the four pixels around each point lie on one smooth piece of surface (their depths within
+    EDGE_SPREAD of each other, relative): across a depth edge of one surface (an organ over the bed, a jaw
+    over its shaft) interpolating depth or flow between pixel centres means nothing."""
+    h, w = depth.shape
+    j = np.clip(np.floor(pts[:, 0]).astype(int), 0, w - 2)
+    i = np.clip(np.floor(pts[:, 1]).astype(int), 0, h - 2)
+    four = np.stack([depth[i, j], depth[i, j + 1], depth[i + 1, j], depth[i + 1, j + 1]], 1).astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        return (four.max(1) - four.min(1)) <= EDGE_SPREAD * four.mean(1)
+
+
 def warp_residual(current: np.ndarray, other: np.ndarray, flow: np.ndarray, mask: np.ndarray) -> float:
     """Median |current - g * other warped back by flow| over mask, with the gain g fitted (auto-exposure)."""
     h, w = flow.shape[:2]
@@ -257,7 +272,7 @@ def _check_tracks(tracks: dict, d, f: int, focal_baseline: float, fail) -> None:
     around = _surface_around(d.shape_left, p)
     if np.any((around >= -1) & (around != shape[seen])):
         fail("tracks", f, "lie on another surface than the dense shape map shows around them")
-    ok = around == shape[seen]
+    ok = (around == shape[seen]) & _smooth_around(d.depth_left, p)
     if np.abs(_bilinear(d.depth_left, p[ok]) / z[ok] - 1).max(initial=0) > DEPTH_TOL:
         fail("depth", f, "differs from the tracks' depth")
     for kind, flow, g in (("forward flow", d.flow_forward, f + 1), ("backward flow", d.flow_backward, f - 1)):
@@ -265,7 +280,9 @@ def _check_tracks(tracks: dict, d, f: int, focal_baseline: float, fail) -> None:
             continue
         both = seen & ~occluded[:, g]
         p, q = pts[both, f], pts[both, g]
-        ok = _surface_around(d.shape_left, p) == shape[both]
-        err = np.linalg.norm(_bilinear(flow, p[ok]) - (q - p)[ok], axis=1).max(initial=0)
-        if err > FLOW_TOL_PX:
-            fail(kind, f, f"differs from the tracks by {err:.2f} px")
+        ok = (_surface_around(d.shape_left, p) == shape[both]) & _smooth_around(d.depth_left, p)
+        moved = np.linalg.norm((q - p)[ok], axis=1)
+        err = np.linalg.norm(_bilinear(flow, p[ok]) - (q - p)[ok], axis=1)
+        bad = err > FLOW_TOL_PX + FLOW_TOL_REL * moved
+        if bad.any():
+            fail(kind, f, f"differs from the tracks by {err[bad].max():.2f} px (moved {moved[bad][np.argmax(err[bad])]:.1f} px)")

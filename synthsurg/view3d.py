@@ -30,11 +30,12 @@ def render_world(world: World, out_png: Path, keypoints=(), window_px: tuple[int
     n = world.n_frames
     busiest = max(range(n), key=lambda f: sum(p.active(world.time_s(f)) for p in world.passes)) if world.passes else 0
     state = world.state(busiest)
-    faces = np.column_stack([np.full(len(world.tissue.faces), 3), world.tissue.faces]).ravel()
-    tissue = pv.PolyData(state.tissue_mm, faces)
-    tissue.active_texture_coordinates = world.tissue.uv.astype(np.float32)
     p = pv.Plotter(off_screen=True, window_size=window_px)
-    p.add_mesh(tissue, texture=pv.Texture(np.ascontiguousarray(world.texture[::-1])), smooth_shading=True)
+    for part, maps in zip(world.tissue.parts, world.maps):  # each organ with its own texture
+        f = world.tissue.faces[part.faces] - part.first_vertex
+        tissue = pv.PolyData(state.tissue_mm[part.vertices], np.column_stack([np.full(len(f), 3), f]).ravel())
+        tissue.active_texture_coordinates = world.tissue.uv[part.vertices].astype(np.float32)
+        p.add_mesh(tissue, texture=pv.Texture(np.ascontiguousarray(maps.albedo[::-1])), smooth_shading=True)
     for mesh, verts, tp in zip(world.tool_meshes, state.tools_mm, world.passes):
         if tp.active(state.t_s):
             tf = np.column_stack([np.full(len(mesh.faces), 3), mesh.faces]).ravel()

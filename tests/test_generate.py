@@ -210,16 +210,24 @@ def test_dense_maps_round_trip_and_agree_with_the_keypoints(generated):
             assert len(dense) == 24 and (dense.width_px, dense.height_px) == (160, 128)
             first, last = dense[0], dense[23]
             assert np.isnan(first.flow_backward).all() and np.isnan(last.flow_forward).all()
+            checked = 0
             for f in range(23):
                 d = dense[f]
                 assert d.depth_left.shape == (128, 160) and d.flow_forward.shape == (128, 160, 2)
                 assert d.depth_left.dtype == np.float32 and d.shape_left.dtype == np.int8
-                # the keypoint's own pixel (nearest) shows tissue at about its depth, where it is visible
+                # the keypoint's own pixel (nearest) shows tissue at about its depth, where it is visible; by a
+                # tool's edge (within a pixel) the pixel centre may fall on the tool while the point does not, so
+                # there only one of the four pixels around the point has to show tissue
                 _, vis, ul, vl, ur, _, _, _, z = rows[f]
                 i, j = int(round(vl)), int(round(ul))
-                if vis:
-                    assert d.shape_left[i, j] == 0 and abs(d.depth_left[i, j] / z - 1) < 0.02
+                if vis and np.all(d.shape_left[i - 1:i + 2, j - 1:j + 2] == 0):
+                    checked += 1
+                    assert abs(d.depth_left[i, j] / z - 1) < 0.02
                     assert abs(d.disparity_left[i, j] - (ul - ur)) < 0.05 * (ul - ur)
+                elif vis:
+                    i0, j0 = int(np.floor(vl)), int(np.floor(ul))
+                    assert np.any(d.shape_left[i0:i0 + 2, j0:j0 + 2] == 0)
+            assert checked >= 0.5 * rows[:23, 1].sum()  # most visible frames are clear of tool edges
             with pytest.raises(IndexError, match="frame 24"):
                 dense[24]
 
@@ -348,7 +356,9 @@ def test_a_scene_without_tools_never_shows_instrument_occlusion(tmp_path):
     spec = load_preset("rigid-cadaver", {
         "video.width_px": 160, "video.height_px": 128, "video.n_frames": 40, "video.spp": 1, "tissue.grid": 128,
         "tissue.texture_px": 256, "tissue.lobes": 40, "tissue.lobe_height_mm": [8, 12], "tissue.lobe_radius_mm": [3, 5],
-        "camera.move_mm": [30, 40], "camera.move_s": [0.8, 1.2], "camera.hold_s": [0, 0.2]})
+        "camera.move_mm": [30, 40], "camera.move_s": [0.8, 1.2], "camera.hold_s": [0, 0.2],
+        "tissue.texture": "abdomen", "organs.solid": 0, "organs.bowel": 0, "organs.fat": 0, "organs.fascia": 0})
+    # (lobes alone hide here, over the bed this test was made with)
     generate(spec, out, n=2, seed=1, n_keypoints=4, per_case=2, variant="llvm_ad_rgb", progress=False)
     reasons, types = set(), set()
     for folder in video_folders(out):
@@ -356,6 +366,31 @@ def test_a_scene_without_tools_never_shows_instrument_occlusion(tmp_path):
             types |= {e["type"] for e in json.loads((folder / f"events_{k}.json").read_text())["events"]}
             reasons |= {r for line in (folder / f"gt_exact_{k}.csv").read_text().splitlines()[2:]
                         for r in line.split(",")[3].split("+") if r}
-    assert "o_o" in types and "hidden_tissue" in reasons  # tissue does hide patches here
+    assert "o_o" in types and {"hidden_tissue", "occluded_tissue"} & reasons  # tissue does hide patches here
     assert "i_o" not in types and not {"occluded_tool", "hidden_tool"} & reasons, (types, reasons)
     assert verify(out) == []  # the o_o spans are exactly the frames whose reasons name tissue
+
+
+def test_organ_scene_truth_is_exact_and_reproducible(tmp_path):
+    """Organs lying on the bed, each its own Mitsuba shape: track points fall on several of them, the dense
+    maps and tracks verify (depth, flow, surfaces; across the organs' depth edges), keypoints have anchors,
+    and the same seed gives the same truth bytes."""
+    from synthsurg.format.tracks import read_tracks
+    from synthsurg.verify import verify
+    from synthsurg.world.timeline import build_world
+
+    spec = tiny_spec(video={"n_frames": 12}, organs={"solid": 1, "bowel": 2, "fat": 1, "fascia": 1, "spread_mm": 12.0})
+    folders = []
+    for name in ("a", "b"):
+        generate(spec, tmp_path / name, n=1, seed=3, n_keypoints=2, variant="llvm_ad_rgb", progress=False,
+                 n_tracks=256, with_dense=True)
+        folders.append(tmp_path / name / "test/case_1/1")
+    for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "events_0.json", "tracks.npz",
+                 "dense.npz"):
+        assert (folders[0] / name).read_bytes() == (folders[1] / name).read_bytes(), name
+    assert verify(tmp_path / "a") == []
+    t = read_tracks(folders[0])
+    tissue = build_world(spec, 3, 0).tissue  # the world the video was rendered from
+    on_tissue = t["face"][t["shape"] == 0]
+    kinds = {tissue.parts[k].kind for k in tissue.face_part()[on_tissue]}
+    assert len(kinds) >= 3, kinds  # the bed and at least two kinds of organ

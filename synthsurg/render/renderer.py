@@ -16,14 +16,18 @@ import numpy as np
 from synthsurg.render.mitsuba_env import import_mitsuba
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
-from synthsurg.world.tools import PART_RGB
+from synthsurg.world.tools import PART_METALLIC, PART_RGB, PART_ROUGHNESS
 
 # parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
 TISSUE = "tissue"
 VERTICES = "{shape}.vertex_positions"
 SENSOR_TO_WORLD = "{sensor}.to_world"
 LIGHT_TO_WORLD = "light.to_world"
-BLOOD = "tissue.bsdf.weight.data"
+BLOOD = "tissue.bsdf.weight.data"  # one blood map shared by every tissue part's material, reached through the bed
+# specular roughness (alpha) of the wet film and of dry tissue per organ kind (the bed's: tissue.roughness), before
+# the video's gloss divides it; and the relief of its bump map
+KIND_ROUGHNESS = {"solid": (0.02, 0.12), "bowel": (0.03, 0.16), "fat": (0.15, 0.40), "fascia": (0.06, 0.25)}
+KIND_BUMP_MM = {"solid": 0.05, "bowel": 0.12, "fat": 0.15, "fascia": 0.08}
 BLOOD_REFLECTANCE = [0.50, 0.012, 0.015]  # linear RGB: fresh blood under the scope light, sRGB about (188, 28, 32)
 SENSORS = ("left", "right")
 CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
@@ -31,6 +35,11 @@ CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y dow
 
 def tool_key(i: int) -> str:
     return f"tool_{i}"
+
+
+def part_key(i: int) -> str:
+    """Tissue part i's shape: the bed is `tissue`, the organs lying on it organ_1, organ_2, ..."""
+    return TISSUE if i == 0 else f"organ_{i}"
 
 
 def principal_point_offset(k: np.ndarray, width_px: int, height_px: int) -> tuple[float, float]:
@@ -58,7 +67,11 @@ class MitsubaRenderer:
         self.world = world
         self.spp = spp
         self.width_px, self.height_px = world.rig.width_px, world.rig.height_px
-        self._meshes = {TISSUE: self._mesh(TISSUE, world.tissue.vertices_mm, world.tissue.faces, world.tissue.uv)}
+        tissue = world.tissue
+        self._meshes = {}
+        for i, part in enumerate(tissue.parts):
+            self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[part.vertices],
+                                                   tissue.faces[part.faces] - part.first_vertex, tissue.uv[part.vertices])
         for i, tm in enumerate(world.tool_meshes):
             uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)])  # its texel in PART_RGB
             self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, uv)
@@ -69,29 +82,58 @@ class MitsubaRenderer:
         for i, (name, view) in enumerate(zip(SENSORS, views)):
             # distinct initial poses: load_dict makes equal dicts (an exactly rectified rig's) one object
             scene[name] = self._sensor(view.k_render) | {"to_world": mi.ScalarTransform4f().translate([i, 0, 0])}
-        scene[TISSUE] = self._meshes[TISSUE]
-        scene[TISSUE].set_bsdf(self._tissue_bsdf())
-        parts = {"type": "bitmap", "bitmap": mi.Bitmap(np.array([PART_RGB], np.float32)), "raw": True,
-                 "filter_type": "nearest"}
+        blood = self._blood_weight()
+        materials = {}  # parts of one kind and texture share one material (its bitmaps loaded once)
+        for i, part in enumerate(tissue.parts):
+            key = (part.kind, id(world.maps[i]))
+            if key not in materials:
+                materials[key] = self._tissue_bsdf(i, blood)
+            scene[part_key(i)] = self._meshes[part_key(i)]
+            scene[part_key(i)].set_bsdf(materials[key])
+
+        def per_part(values) -> dict:  # one texel per part (the tool's uv picks its part's)
+            img = np.array([values], np.float32)
+            return {"type": "bitmap", "bitmap": mi.Bitmap(img if img.ndim == 3 else img[..., None]), "raw": True,
+                    "filter_type": "nearest"}
+
         for i in range(len(world.tool_meshes)):
             m = self._meshes[tool_key(i)]
-            # brushed metal and black insulation, coloured per part: rough enough that the scope light alone
-            # shows its shape; darker than tissue, since it comes 3-10x closer to the light
-            m.set_bsdf(mi.load_dict({"type": "principled", "base_color": parts, "metallic": 0.7, "roughness": 0.35,
+            # steel, black insulation and plastic, per part: rough enough that the scope light alone shows the
+            # shape, the shaft smooth enough for a specular line along it; darker than tissue, since it comes
+            # 3-10x closer to the light
+            m.set_bsdf(mi.load_dict({"type": "principled", "base_color": per_part(PART_RGB),
+                                     "roughness": per_part(PART_ROUGHNESS), "metallic": per_part(PART_METALLIC),
                                      "specular": 0.5}))
             scene[tool_key(i)] = m
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
-        self._tissue_ptr = mi.ShapePtr(self._meshes[TISSUE])
+        self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i in range(len(tissue.parts))]
+        self._face_offsets = np.array([p.first_face for p in tissue.parts], np.int64)
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood = np.zeros((0, 0))  # the blood map last uploaded
+        self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
 
-    def _tissue_bsdf(self):
+    def _blood_weight(self):
+        """The blood map (a texture every tissue part's material shares: all parts' uv are the bed's planar
+        map of the rest (x, y)); None without bleeding."""
+        mi, blood = self.mi, self.world.blood
+        if blood is None:
+            return None
+        return mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(np.zeros((blood.texels, blood.texels, 1), np.float32)),
+                             "raw": True, "wrap_mode": "clamp", "to_uv": mi.ScalarTransform4f(
+                                 blood_uv_from_texture_uv(self.world.tissue.uv_from_xy, blood.size_mm))})
+
+    def _tissue_bsdf(self, part: int, blood_weight):
         """Wet tissue: a plastic-like BSDF (water's film over a diffuse layer) blended per texel between a
         smooth wet and a rougher dry one by the roughness map, under the bump map's relief; where the
-        world bleeds, blended again with glossy blood by the blood map (updated per frame)."""
-        mi, maps, spec = self.mi, self.world.maps, self.world.spec.tissue
+        world bleeds, blended again with glossy blood by the blood map (updated per frame). Each part has
+        its own maps and its kind's roughness, divided by the video's gloss."""
+        mi, maps, spec = self.mi, self.world.maps[part], self.world.spec.tissue
+        kind = self.world.tissue.parts[part].kind
+        rough = spec.roughness if kind == "bed" else KIND_ROUGHNESS[kind]
+        rough = tuple(float(np.clip(r / self.world.gloss, 0.01, 1.0)) for r in rough)
+        bump_mm = spec.bump_mm if kind == "bed" else KIND_BUMP_MM[kind]
 
         def plastic(alpha: float) -> dict:
             return {"type": "roughplastic", "distribution": "ggx", "alpha": alpha, "int_ior": 1.38, "nonlinear": True,
@@ -101,18 +143,14 @@ class MitsubaRenderer:
         def grey(img: np.ndarray, scale: float = 1.0) -> dict:
             return {"type": "bitmap", "bitmap": mi.Bitmap((img.astype(np.float32) * (scale / 255))[..., None]), "raw": True}
 
-        bsdf = {"type": "blendbsdf", "weight": grey(maps.roughness), "bsdf_0": plastic(spec.roughness[0]),
-                "bsdf_1": plastic(spec.roughness[1])}
-        if spec.bump_mm:
-            bsdf = {"type": "bumpmap", "arbitrary": grey(maps.bump, spec.bump_mm), "bsdf": bsdf}
-        blood = self.world.blood
-        if blood is not None:
-            weight = {"type": "bitmap", "bitmap": mi.Bitmap(np.zeros((blood.texels, blood.texels, 1), np.float32)),
-                      "raw": True, "wrap_mode": "clamp",
-                      "to_uv": mi.ScalarTransform4f(blood_uv_from_texture_uv(self.world.tissue.uv_from_xy, blood.size_mm))}
+        bsdf = {"type": "blendbsdf", "weight": grey(maps.roughness), "bsdf_0": plastic(rough[0]),
+                "bsdf_1": plastic(rough[1])}
+        if bump_mm:
+            bsdf = {"type": "bumpmap", "arbitrary": grey(maps.bump, bump_mm), "bsdf": bsdf}
+        if blood_weight is not None:
             film = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.04, "int_ior": 1.36, "nonlinear": True,
                     "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}}
-            bsdf = {"type": "blendbsdf", "weight": weight, "bsdf_0": bsdf, "bsdf_1": film}
+            bsdf = {"type": "blendbsdf", "weight": blood_weight, "bsdf_0": bsdf, "bsdf_1": film}
         return mi.load_dict(bsdf)
 
     def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
@@ -138,11 +176,22 @@ class MitsubaRenderer:
                          "pixel_format": "rgb"},
                 "sampler": {"type": "independent", "sample_count": self.spp}}
 
+    def _upload(self, key: str, vertices_mm: np.ndarray) -> None:
+        """A shape's vertices, only when they changed (a static organ, a parked tool): an unchanged shape
+        costs neither the upload nor its part of the acceleration structure's rebuild."""
+        v = np.ascontiguousarray(vertices_mm, np.float32)
+        last = self._uploaded.get(key)
+        if last is not None and np.array_equal(last, v):
+            return
+        self.params[VERTICES.format(shape=key)] = self.mi.Float(v.ravel())
+        self._uploaded[key] = v
+
     def update(self, state: FrameState) -> None:
         mi, p = self.mi, self.params
-        p[VERTICES.format(shape=TISSUE)] = mi.Float(state.tissue_mm.astype(np.float32).ravel())
+        for i, part in enumerate(self.world.tissue.parts):
+            self._upload(part_key(i), state.tissue_mm[part.vertices])
         for i, v in enumerate(state.tools_mm):
-            p[VERTICES.format(shape=tool_key(i))] = mi.Float(v.astype(np.float32).ravel())
+            self._upload(tool_key(i), v)
         for name, pose in zip(SENSORS, (state.world_from_left, state.world_from_right)):
             p[SENSOR_TO_WORLD.format(sensor=name)] = mi.Transform4f(pose @ CV_TO_MITSUBA_CAMERA)
         p[LIGHT_TO_WORLD] = mi.Transform4f(state.world_from_light)
@@ -184,7 +233,7 @@ class MitsubaRenderer:
         raw = img[..., 3]
         codes = np.full(raw.shape, -2, np.int64)
         codes[raw == 0] = -1
-        for code, ptr in enumerate([self._tissue_ptr, *self._tool_ptrs]):
+        for code, ptr in [(0, p) for p in self._part_ptrs] + [(i + 1, p) for i, p in enumerate(self._tool_ptrs)]:
             codes[raw == float(dr.reinterpret_array(mi.UInt32, ptr)[0])] = code
         return img[..., 0:3], codes
 
@@ -198,8 +247,9 @@ class MitsubaRenderer:
         return np.array(rays.o).T.reshape(-1, 3), np.array(rays.d).T.reshape(-1, 3)
 
     def surface_hits(self, origins: np.ndarray, directions: np.ndarray):
-        """First surface along each ray: (distance, inf for none; what, 0 tissue, i + 1 tool i, -1 none;
-        triangle index, -1 for none; its (u, v), the point being (1 - u - v) p0 + u p1 + v p2)."""
+        """First surface along each ray: (distance, inf for none; what, 0 tissue (any part), i + 1 tool i, -1 none;
+        triangle index (of world.tissue's faces on tissue), -1 for none; its (u, v), the point being
+        (1 - u - v) p0 + u p1 + v p2)."""
         import drjit as dr
 
         mi = self.mi
@@ -211,7 +261,10 @@ class MitsubaRenderer:
         dr.eval(pi)  # once: each read below would otherwise trace the rays again
         t = np.array(pi.t, np.float64)
         what = np.full(len(t), -1, np.int64)
-        what[np.array(pi.shape == self._tissue_ptr, bool)] = 0
+        part = np.full(len(t), -1, np.int64)
+        for i, ptr in enumerate(self._part_ptrs):
+            part[np.array(pi.shape == ptr, bool)] = i
+        what[part >= 0] = 0
         for i, ptr in enumerate(self._tool_ptrs):
             what[np.array(pi.shape == ptr, bool)] = i + 1
         miss = what < 0
@@ -219,6 +272,8 @@ class MitsubaRenderer:
         with np.errstate(invalid="ignore"):  # a missed ray's triangle and (u, v) are undefined values, set below
             face = np.array(pi.prim_index).astype(np.int64)
             uv = np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
+        on_tissue = part >= 0
+        face[on_tissue] += self._face_offsets[part[on_tissue]]  # the part's triangle -> the whole tissue mesh's
         face[miss], uv[miss] = -1, 0.0
         return t, what, face, uv
 

@@ -2,6 +2,8 @@
 # distance changes (SurgT validation case 2, test case 3). Native 1280x1024 at 30 Hz, interlaced.
 video: {width_px: 1280, height_px: 1024, fps_hz: 30, n_frames: 900, spp: 2}
 tissue: {texture: kidney, dome_mm: [10, 18], bumps: 5, bump_height_mm: [-3, 6]}
+# perirenal fat and fascia lying over the kidney's surface
+organs: {fat: 2, fascia: 1}
 motion: {breathing_mm: [1.0, 2.5], heartbeat_mm: [0.0, 0.3]}
 tools: {passes_per_min: [6, 10], kind: probe, shaft_radius_mm: 4.0, pass_s: [2.0, 4.0], height_mm: [0.5, 3.0],
         touch_fraction: 0.6, sweep_deg: [0, 40]}

@@ -3,7 +3,10 @@
 # Lobes (bowel loops, fat) lie over the surface: their flanks and creases are depth edges whose look
 # changes as the camera moves between views.
 video: {width_px: 1280, height_px: 1024, fps_hz: 25, n_frames: 750, spp: 2}
-tissue: {texture: abdomen, dome_mm: [6, 14], bumps: 9, lobes: 12, roughness: [0.15, 0.35]}
+tissue: {texture: peritoneum, grid: 140, dome_mm: [6, 14], bumps: 9, lobes: 4, roughness: [0.15, 0.35]}
+# organs: a solid organ (liver), bowel loops, fat and a fascia sheet, each its own mesh and material (they
+# cover much of the bed, so the bed is a coarser grid)
+organs: {solid: 1, bowel: 3, fat: 1, fascia: 1}
 motion: {rigid: true}
 tools: {passes_per_min: 0}
 camera: {path: robotic, distance_mm: [55, 85], move_s: [1.5, 2.5], hold_s: [0.2, 1.0], move_mm: [15, 25], wander_mm: 12,

@@ -7,7 +7,12 @@ Per keypoint of a video, over its ground truth (boxes in rectified pixels, 3D fr
   ignore_pct           share of frames that are difficult or not visible in both views
   discontinuities      number of runs of one or more consecutive ignore frames
   ncc                  mean normalised cross-correlation of each anchor's left box template against the
-                       later labelled boxes of that anchor's sub-sequence (resized to the template)
+                       later labelled boxes of that anchor's sub-sequence (resized to the template), on grey
+                       levels, zero-mean (OpenCV TM_CCOEFF_NORMED: Pearson correlation of the two patches)
+  ncc_ccorr            the same pairs, non-zero-mean (TM_CCORR_NORMED: sum(T I) / sqrt(sum T^2 sum I^2), the
+                       cosine of the raw grey levels: about (m^2 + r s^2) / (m^2 + s^2) for mean m, std s and
+                       correlation r, so near 1 wherever the contrast s/m is small; it moves little when the
+                       appearance changes - ncc stays our signal of that)
 "Labelled" = visible and not difficult. A video's value is the mean over its keypoints, a case's the
 mean over its videos (the paper reports per-case averages).
 """
@@ -36,6 +41,7 @@ class CaseStats:
     ignore_pct: float
     discontinuities: float
     ncc: float
+    ncc_ccorr: float
 
 
 def labelled(g: GTFrame) -> bool:
@@ -84,8 +90,15 @@ def _patch(im: np.ndarray, box) -> np.ndarray | None:
     return cv.cvtColor(im[v:v + h, u:u + w], cv.COLOR_BGR2GRAY)
 
 
-def ncc_from_frames(frames_left: dict[int, np.ndarray], gt: Sequence[GTFrame], anchors: Sequence[int]) -> float:
-    """Mean NCC of anchor templates against the later labelled boxes up to the terminator frame."""
+def template_scores(patch: np.ndarray, tpl: np.ndarray) -> tuple[float, float]:
+    """(zero-mean TM_CCOEFF_NORMED, non-zero-mean TM_CCORR_NORMED) of a patch the template's size."""
+    return (float(cv.matchTemplate(patch, tpl, cv.TM_CCOEFF_NORMED)[0, 0]),
+            float(cv.matchTemplate(patch, tpl, cv.TM_CCORR_NORMED)[0, 0]))
+
+
+def ncc_from_frames(frames_left: dict[int, np.ndarray], gt: Sequence[GTFrame], anchors: Sequence[int]) -> dict:
+    """{"ncc", "ncc_ccorr"}: mean of each of the two scores of the anchor templates against the later
+    labelled boxes up to the terminator frame (the same pairs for both)."""
     end = terminator_frame(gt)
     scores = []
     for a in anchors:
@@ -99,8 +112,9 @@ def ncc_from_frames(frames_left: dict[int, np.ndarray], gt: Sequence[GTFrame], a
                 p = _patch(frames_left[f], gt[f].box_left)
                 if p is not None:
                     p = cv.resize(p, (tpl.shape[1], tpl.shape[0]), interpolation=cv.INTER_LINEAR)
-                    scores.append(float(cv.matchTemplate(p, tpl, cv.TM_CCOEFF_NORMED)[0, 0]))
-    return float(np.mean(scores)) if scores else np.nan
+                    scores.append(template_scores(p, tpl))
+    m = np.mean(scores, axis=0) if scores else (np.nan, np.nan)
+    return {"ncc": float(m[0]), "ncc_ccorr": float(m[1])}
 
 
 def video_stats(path, anchors: Sequence[Sequence[int]], is_to_rectify: bool = True) -> CaseStats:
@@ -119,7 +133,7 @@ def video_stats(path, anchors: Sequence[Sequence[int]], is_to_rectify: bool = Tr
     per_kp = []
     for gt, kp_anchors in zip(data.gt, anchors):
         s = geometry_stats(gt, rect.rect.q)
-        s["ncc"] = ncc_from_frames(frames, gt, kp_anchors)
+        s.update(ncc_from_frames(frames, gt, kp_anchors))
         per_kp.append(s)
     return CaseStats(**{f.name: float(np.nanmean([s[f.name] for s in per_kp])) for f in fields(CaseStats)})
 
@@ -140,9 +154,9 @@ def subset_stats(subset: Subset, is_to_rectify: bool = True) -> dict[str, CaseSt
 
 def stats_table(name: str, per_case: dict[str, CaseStats]) -> str:
     head = (f"{'':<12}{'vel 2D [px/f]':>14}{'vel 3D [mm/f]':>14}{'dist range [mm]':>16}{'ignore %':>10}"
-            f"{'discont.':>10}{'NCC':>7}")
+            f"{'discont.':>10}{'NCC':>7}{'NCC ccorr':>10}")
     rows = [name.upper(), head]
     for case, s in per_case.items():
         rows.append(f"{case:<12}{s.vel_2d_px_per_frame:>14.2f}{s.vel_3d_mm_per_frame:>14.2f}{s.distance_range_mm:>16.1f}"
-                    f"{s.ignore_pct:>10.1f}{s.discontinuities:>10.1f}{s.ncc:>7.2f}")
+                    f"{s.ignore_pct:>10.1f}{s.discontinuities:>10.1f}{s.ncc:>7.2f}{s.ncc_ccorr:>10.3f}")
     return "\n".join(rows)

@@ -18,7 +18,7 @@ import numpy as np
 
 from synthsurg.world.texture import PALETTES, TEXTURES_DIR, save_maps, tissue_maps
 
-SIZE_PX = {"abdomen": 1024, "kidney": 1024, "heart": 512, "liver": 512}
+SIZE_PX = {"abdomen": 1024, "kidney": 1024, "heart": 512, "liver": 1024, "bowel": 512, "fat": 512, "fascia": 512, "peritoneum": 1024}
 
 
 def library_maps(name: str):

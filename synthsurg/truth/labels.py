@@ -13,7 +13,7 @@ difficult (a human could not label it reliably), when visible and any of:
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -102,18 +102,28 @@ def _hidden_fraction(x: np.ndarray, n: np.ndarray, centres: np.ndarray, first_hi
     return float(blocked[worst].mean()), bool(2 * by_tool.sum() >= blocked[worst].sum() > 0)
 
 
-def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, texture: np.ndarray, rect: Rectification,
+def texture_contrast(texture: np.ndarray) -> np.ndarray:
+    """Local standard deviation of a texture's grey level (a window of 1/48 of its size)."""
+    import cv2 as cv
+
+    grey = cv.cvtColor(texture, cv.COLOR_RGB2GRAY).astype(np.float32) / 255
+    win = max(3, texture.shape[0] // 48) | 1
+    mean = cv.blur(grey, (win, win))
+    return np.sqrt(np.maximum(cv.blur(grey * grey, (win, win)) - mean * mean, 0))
+
+
+def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textures: Sequence[np.ndarray],
+                     face_part: np.ndarray | None, rect: Rectification,
                      width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
                      rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
                      near_radius_mm: float = 8.0,
                      more_difficulty: Callable[[list[KeypointFrame], list[MaterialPoint]], list[KeypointFrame]]
                      = lambda labels, points: labels,
                      ) -> list[MaterialPoint]:
-    """n material points on visible, well-textured tissue near the middle of the first frame, and within
+    """n material points on visible, well-textured tissue (of any part: textures[face_part[f]] is face f's
+    texture; face_part None: one texture) near the middle of the first frame, and within
     near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there.
     Each is clearly visible in frame 0 (after more_difficulty, e.g. smoke), so it has an anchor there."""
-    import cv2 as cv
-
     from synthsurg.truth.keypoints import pick_keypoints
 
     x_face = state.tissue_mm[faces].mean(axis=1)
@@ -131,19 +141,21 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     bary = rng.dirichlet([2.0, 2.0, 2.0], size=len(picked))
     cands = [MaterialPoint(int(f), tuple(map(float, b))) for f, b in zip(picked, bary)]
     labels = more_difficulty(label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None), cands)
-    # texture contrast around each point: local standard deviation of the texture's grey level
-    grey = cv.cvtColor(texture, cv.COLOR_RGB2GRAY).astype(np.float32) / 255
-    win = max(3, texture.shape[0] // 48) | 1
-    mean = cv.blur(grey, (win, win))
-    std = np.sqrt(np.maximum(cv.blur(grey * grey, (win, win)) - mean * mean, 0))
+    # texture contrast around each point: local standard deviation of its part's texture's grey level
+    parts = np.zeros(len(picked), np.int64) if face_part is None else face_part[picked]
     pts_uv = np.einsum("kj,kjd->kd", bary, uv[faces[picked]]) % 1.0  # the texture repeats
-    tex_h, tex_w = grey.shape
-    jj = np.clip((pts_uv[:, 0] * (tex_w - 1)).round().astype(int), 0, tex_w - 1)
-    ii = np.clip(((1 - pts_uv[:, 1]) * (tex_h - 1)).round().astype(int), 0, tex_h - 1)
+    contrast = np.zeros(len(picked))
+    for k in np.unique(parts):
+        std = texture_contrast(textures[k])
+        tex_h, tex_w = std.shape
+        sel = parts == k
+        jj = np.clip((pts_uv[sel, 0] * (tex_w - 1)).round().astype(int), 0, tex_w - 1)
+        ii = np.clip(((1 - pts_uv[sel, 1]) * (tex_h - 1)).round().astype(int), 0, tex_h - 1)
+        contrast[sel] = std[ii, jj]
     ok = np.array([lab.visible and not lab.difficult
                    and all(0 <= b[0] and 0 <= b[1] and b[0] + b[2] < width_px and b[1] + b[3] < height_px
                            for b in (lab.box_left, lab.box_right)) for lab in labels])
-    scores = np.where(ok, std[ii, jj], -np.inf)
+    scores = np.where(ok, contrast, -np.inf)
     keep = np.flatnonzero(np.isfinite(scores))
     chosen = pick_keypoints([cands[i] for i in keep], scores[keep], positions([cands[i] for i in keep], faces,
                             state.tissue_mm), n, min_separation_mm=3 * spec.sphere_radius_mm)

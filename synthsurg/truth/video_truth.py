@@ -53,7 +53,8 @@ def pick_points(world: World, state: FrameState, rect: Rectification, first_hits
     keys = ("keypoints",) if attempt == 0 else ("keypoints", attempt)
 
     def draw(more_difficulty):
-        return choose_keypoints(state, world.tissue.faces, world.tissue.uv, world.texture, rect, rig.width_px,
+        return choose_keypoints(state, world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
+                                world.tissue.face_part() if len(world.tissue.parts) > 1 else None, rect, rig.width_px,
                                 rig.height_px, world.spec.truth, first_hits, n, child_rng(seed, "video", video, *keys),
                                 near_mm=world.target_mm if world.passes else None, more_difficulty=more_difficulty)
 

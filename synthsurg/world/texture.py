@@ -8,6 +8,7 @@ synthsurg/textures/make_textures.py writes the committed library (synthsurg/text
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,13 +31,32 @@ class Palette:
     blood_amount: float
     vessels: int
     wet: float  # share of the surface under a wet film
+    capillaries: int = 16  # fine capillaries per vessel tree
+    vessel_width: float = 1.0  # calibre of the vessel trees, times
+    patchy: float = 0.0  # 0: vessels everywhere; towards 1: they thin out over large patches of the organ
+    lobular: float = 0.0  # fat lobules (bright, rounded) separated by darker septa, over the whole texture
+    even: bool = False  # less mottled than mucosa (fat, fascia)
 
 
 PALETTES = {  # after the real clip: pale serosa under dense red capillaries, cream fat, purple-red organs
     "abdomen": Palette((0.86, 0.60, 0.63), (0.70, 0.10, 0.14), (0.93, 0.86, 0.72), 0.2, 0.2, 8, 0.6),
     "kidney": Palette((0.72, 0.42, 0.50), (0.55, 0.08, 0.12), (0.92, 0.82, 0.58), 0.25, 0.2, 8, 0.7),
     "heart": Palette((0.76, 0.38, 0.38), (0.55, 0.09, 0.13), (0.94, 0.84, 0.56), 0.3, 0.15, 7, 0.8),
-    "liver": Palette((0.52, 0.22, 0.20), (0.36, 0.06, 0.08), (0.80, 0.65, 0.38), 0.05, 0.3, 4, 0.5),
+    # the solid organ: smooth, glossy, sparse large vessels whose density varies over the organ
+    "liver": Palette((0.55, 0.24, 0.21), (0.34, 0.05, 0.07), (0.80, 0.65, 0.38), 0.05, 0.25, 5, 0.8, capillaries=2,
+                     vessel_width=1.8, patchy=0.7),
+    # bowel serosa: salmon pink, a few vessels running across it, a little fat
+    "bowel": Palette((0.90, 0.56, 0.60), (0.60, 0.10, 0.18), (0.95, 0.86, 0.70), 0.08, 0.1, 6, 0.8, capillaries=8,
+                     patchy=0.5, even=True),
+    # fat: yellow-white lobules, few vessels, drier
+    "fat": Palette((0.97, 0.88, 0.70), (0.70, 0.22, 0.22), (0.98, 0.92, 0.78), 0.0, 0.03, 2, 0.45, capillaries=3,
+                   vessel_width=0.8, patchy=0.6, lobular=1.0, even=True),
+    # fascia and peritoneum: thin whitish sheets with fine vessels
+    "fascia": Palette((0.93, 0.78, 0.82), (0.72, 0.20, 0.22), (0.95, 0.90, 0.80), 0.05, 0.03, 3, 0.5, capillaries=12,
+                      vessel_width=0.6, patchy=0.5, even=True),
+    # the bed under the organs: pale pink peritoneum, vessels in patches
+    "peritoneum": Palette((0.92, 0.60, 0.68), (0.62, 0.10, 0.20), (0.95, 0.88, 0.74), 0.1, 0.1, 7, 0.8, capillaries=10,
+                          patchy=0.55),
 }
 
 
@@ -63,14 +83,15 @@ def contrast(x: np.ndarray, gain: float) -> np.ndarray:
     return np.clip(0.5 + gain * (x - x.mean()), 0, 1)
 
 
-def vessel_mask(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
+def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: int = 16, width: float = 1.0
+                ) -> np.ndarray:
     """Branching, meandering vessels in [0, 1], wrapping around the tile's edges: `count` trees of
-    varied calibre and depth (contrast), over sixteen times as many finer capillaries."""
+    varied calibre (times `width`) and depth (contrast), over `capillaries` times as many finer capillaries."""
     big = np.zeros((3 * size, 3 * size), np.float32)
-    trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512, 0,
+    trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512 * width, 0,
               rng.uniform(0.4, 1.0)) for _ in range(count)]
     trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), size / 512, 2, rng.uniform(0.5, 0.9))
-              for _ in range(16 * count)]
+              for _ in range(capillaries * count)]
     stack = trees
     while stack:
         p, ang, width, depth, strength = stack.pop()
@@ -93,20 +114,54 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
     return cv.GaussianBlur(np.tile(mask, (3, 3)), (0, 0), sigma)[size:2 * size, size:2 * size]
 
 
+def lobules(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
+    """Tiling lobules in [0, 1]: 1 at `count` random centres, falling to 0 at the septa between them
+    (distance to the nearest centre, over its typical spacing)."""
+    seeds = np.ones((3 * size, 3 * size), np.uint8)
+    pts = rng.uniform(0, size, (count, 2)).astype(np.int64)
+    for dy in (0, size, 2 * size):
+        for dx in (0, size, 2 * size):
+            seeds[pts[:, 1] + dy, pts[:, 0] + dx] = 0
+    dist = cv.distanceTransform(seeds, cv.DIST_L2, 5)[size:2 * size, size:2 * size]
+    spacing = size / np.sqrt(count)
+    return np.clip(1 - (dist / (0.8 * spacing)) ** 2, 0, 1).astype(np.float32)
+
+
+def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
+    """The maps with the albedo's hue turned by hue_deg and its saturation scaled (domain randomisation)."""
+    if hue_deg == 0 and saturation == 1:
+        return maps
+    hsv = cv.cvtColor(maps.albedo.astype(np.float32) / 255, cv.COLOR_RGB2HSV)  # H in degrees
+    hsv[..., 0] = (hsv[..., 0] + hue_deg) % 360
+    hsv[..., 1] = np.clip(hsv[..., 1] * saturation, 0, 1)
+    rgb = cv.cvtColor(hsv, cv.COLOR_HSV2RGB)
+    return TissueMaps(np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8), maps.roughness, maps.bump)
+
+
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
     mottle = periodic_noise(rng, size, 1.6, 2)
     fine = contrast(periodic_noise(rng, size, 1.5, size // 32), 2.0)  # mm-scale patchiness
     grain = periodic_noise(rng, size, 1.5, size // 64)  # relief: coarser than the colour grain, so no glitter
     fat = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.fat_amount)) * 6, 0, 1)
     blood = np.clip((periodic_noise(rng, size, 1.8, 3) - (1 - palette.blood_amount)) * 4, 0, 1)
-    v = vessel_mask(rng, size, palette.vessels)
+    v = vessel_mask(rng, size, palette.vessels, palette.capillaries, palette.vessel_width)
     img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (0.7 + 0.6 * fine[..., None])
+    if palette.even:  # fat and sheets: less mottled than mucosa
+        img = np.array(palette.mucosa, np.float32) * (0.85 + 0.25 * mottle[..., None]) * (0.9 + 0.2 * fine[..., None])
     img = img * (1 - fat[..., None]) + np.array(palette.fat, np.float32) * (0.8 + 0.2 * fine[..., None]) * fat[..., None]
     img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
-    img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
     # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
     wet = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.wet)) * 5 + blood, 0, 1)
     relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
+    if palette.patchy:  # drawn after the rest, so palettes without it are what they were
+        v = v * np.clip((periodic_noise(rng, size, 2.0, 2) - palette.patchy) * 4 + 1, 0, 1)
+        relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
+    img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
+    if palette.lobular:
+        cells = lobules(rng, size, int(0.0008 * size * size))
+        septa = palette.lobular * (1 - cells[..., None]) ** 6  # thin, pinkish-orange, with small vessels
+        img = img * (0.8 + 0.2 * cells[..., None]) * (1 - 0.5 * septa) + 0.5 * septa * np.array([0.85, 0.55, 0.35], np.float32)
+        relief = relief + 0.8 * palette.lobular * cells
     relief = (relief - relief.min()) / max(float(relief.max() - relief.min()), 1e-9)
 
     def byte(x):
@@ -121,8 +176,10 @@ def save_maps(maps: TissueMaps, folder: Path, name: str) -> None:
         cv.imwrite(str(Path(folder) / f"{name}_{m}.png"), img[..., ::-1] if img.ndim == 3 else img)
 
 
+@functools.lru_cache(maxsize=16)
 def load_maps(name: str, folder: Path = TEXTURES_DIR) -> TissueMaps:
-    """A library texture (synthsurg/textures/NAME_*.png; spec validation has checked that it exists)."""
+    """A library texture (synthsurg/textures/NAME_*.png; spec validation has checked that it exists), read
+    once per process (read-only arrays)."""
     out = {}
     for m in MAP_NAMES:
         path = Path(folder) / f"{name}_{m}.png"
@@ -130,4 +187,5 @@ def load_maps(name: str, folder: Path = TEXTURES_DIR) -> TissueMaps:
         if img is None:
             raise FileNotFoundError(f"{path}: missing or unreadable")
         out[m] = img[..., ::-1].copy() if m == "albedo" else img
+        out[m].setflags(write=False)
     return TissueMaps(**out)

@@ -7,18 +7,20 @@ ground truth is computed on exactly the rendered surface.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from synthsurg.rng import child_rng
+from synthsurg.rng import child_rng, uniform
 from synthsurg.spec import SceneSpec
 from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
-from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, tissue_maps
-from synthsurg.world.tissue import TissueMesh, make_tissue
+from synthsurg.world.organs import grid_height_mm
+from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps
+from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.tools import ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
 
@@ -40,18 +42,19 @@ class World:
     spec: SceneSpec
     rig: StereoRig
     tissue: TissueMesh
-    maps: TissueMaps  # albedo, roughness, bump
+    maps: tuple[TissueMaps, ...]  # albedo, roughness, bump of each tissue part (tissue.parts)
     deform: DeformParams
     tool_meshes: tuple[ToolMesh, ...]
     passes: tuple[ToolPass, ...]
     poses: np.ndarray  # (n_frames, 4, 4) world-from-left
     target_mm: np.ndarray  # where the camera first looks
     blood: BloodMap | None = None  # None: no bleeding in this video
+    gloss: float = 1.0  # this video's specular roughness is divided by this
 
     @property
     def texture(self) -> np.ndarray:
-        """sRGB uint8 (H, W, 3) albedo."""
-        return self.maps.albedo
+        """sRGB uint8 (H, W, 3) albedo of the bed."""
+        return self.maps[0].albedo
 
     @property
     def n_frames(self) -> int:
@@ -61,15 +64,8 @@ class World:
         return frame / self.spec.video.fps_hz
 
     def surface_z(self, x: float, y: float) -> float:
-        """Rest height of the tissue at (x, y), bilinear on the grid."""
-        n, size = self.tissue.grid, self.spec.tissue.size_mm
-        z = self.tissue.vertices_mm[:, 2].reshape(n, n)
-        fx = np.clip((x + size / 2) / size * (n - 1), 0, n - 1.000001)
-        fy = np.clip((y + size / 2) / size * (n - 1), 0, n - 1.000001)
-        j, i = int(fx), int(fy)
-        a, b = fx - j, fy - i
-        return float((1 - a) * (1 - b) * z[i, j] + a * (1 - b) * z[i, j + 1] + (1 - a) * b * z[i + 1, j]
-                     + a * b * z[i + 1, j + 1])
+        """Rest height of the topmost tissue at (x, y), bilinear on the bed's grid."""
+        return float(grid_height_mm(self.tissue.envelope_mm, self.spec.tissue.size_mm, x, y))
 
     def pose_at(self, frame: int, offset_frames: float) -> np.ndarray:
         """World-from-left pose between frames (for sub-frame motion blur): linear in position,
@@ -84,6 +80,18 @@ class World:
         m[:3, :3] = u @ vt
         return m
 
+    def tissue_at(self, t_s: float, contacts=()) -> np.ndarray:
+        """Every part deformed; each organ slides over the bed by its own breathing slide on top of the bed's."""
+        rest, parts = self.tissue.vertices_mm, self.tissue.parts
+        if len(parts) == 1:
+            return deform(rest, t_s, self.deform, contacts)
+        out = np.empty_like(rest)
+        for part in parts:
+            slide = tuple(a + b for a, b in zip(self.deform.breathing_slide_mm, part.slide_mm))
+            p = dataclasses.replace(self.deform, breathing_slide_mm=slide)
+            out[part.vertices] = deform(rest[part.vertices], t_s, p, contacts)
+        return out
+
     def state(self, frame: int, offset_frames: float = 0.0) -> FrameState:
         """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur)."""
         t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
@@ -95,7 +103,7 @@ class World:
                 depth = self.surface_z(tip[0], tip[1]) - tip[2]
                 if depth > 0:
                     contacts.append((float(tip[0]), float(tip[1]), float(depth)))
-        tissue = deform(self.tissue.vertices_mm, t, self.deform, contacts).astype(np.float32).astype(np.float64)
+        tissue = self.tissue_at(t, contacts).astype(np.float32).astype(np.float64)
         left = self.pose_at(frame, offset_frames)
         right = left @ np.linalg.inv(self.rig.right_from_left())
         light = left.copy()
@@ -110,12 +118,17 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
         return child_rng(seed, "video", video, part)
 
     rig = make_rig(spec.rig, spec.video, rng("rig"))
-    tissue = make_tissue(spec.tissue, rng("tissue"))
     t = spec.tissue
-    maps = tissue_maps(rng("texture"), t.texture_px, PALETTES[t.palette]) if t.texture == "procedural" else load_maps(t.texture)
+    tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
+    bed = tissue_maps(rng("texture"), t.texture_px, PALETTES[t.palette]) if t.texture == "procedural" else load_maps(t.texture)
+    look = rng("appearance")  # domain randomisation, the same for every part of the video
+    hue, saturation, gloss = (uniform(look, r) for r in (spec.organs.hue_deg, spec.organs.saturation, spec.organs.gloss))
+    looks = {name: recolour(bed if name is None else load_maps(name), hue, saturation)
+             for name in dict.fromkeys(p.texture for p in tissue.parts)}  # once per texture: parts share it
+    maps = tuple(looks[p.texture] for p in tissue.parts)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz
     world = World(spec, rig, tissue, maps, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
-                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3))
+                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3), gloss=gloss)
     poses = camera_poses(spec.camera, times, rng("camera"), world.surface_z)
     # the camera's first target: where its optical axis meets the rest surface
     eye, axis = poses[0][:3, 3], poses[0][:3, 2]
@@ -129,7 +142,7 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     passes = sample_passes(spec.tools, times[-1] + 1 / spec.video.fps_hz, target, reach, rng("tools"))
     meshes = tuple(tool_mesh(p.kind, spec.tools.shaft_radius_mm) for p in passes)
     return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target,
-                 blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood")))
+                 blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood")), gloss)
 
 
 def blood_map(spec: SceneSpec, duration_s: float, target_mm: np.ndarray, surface_z, rng: np.random.Generator

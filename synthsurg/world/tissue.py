@@ -1,4 +1,5 @@
-"""Procedural tissue surface: a heightfield patch (mm) with organ-like curvature, bulges, folds and lobes.
+"""Procedural tissue bed: a heightfield patch (mm) with organ-like curvature, bulges, folds and lobes;
+organs lie on it (world.organs, with_organs).
 
 The rest surface z = h(x, y) lies under a camera looking down -z; the (tiling) texture repeats every
 texture_mm, at a random offset and rotation. Triangles are wound so that normals point up (+z),
@@ -12,16 +13,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from synthsurg.rng import uniform
-from synthsurg.spec import TissueSpec
+from synthsurg.spec import OrgansSpec, TissueSpec
+from synthsurg.world.organs import Part, compose
 
 
 @dataclass(frozen=True, eq=False)
 class TissueMesh:
+    """Every tissue part (the bed first, vertex (i, j) of its grid is index i * grid + j) in one mesh."""
+
     vertices_mm: np.ndarray  # (N, 3) float64, rest shape
     faces: np.ndarray  # (M, 3) int64
     uv: np.ndarray  # (N, 2) float64
-    grid: int  # vertices per side (vertex (i, j) is index i * grid + j)
+    grid: int  # the bed's vertices per side
     uv_from_xy: np.ndarray  # (2, 3) affine: texture uv of a rest position (x, y, 1)
+    parts: tuple[Part, ...]  # which vertices and faces are which organ
+    envelope_mm: np.ndarray  # (grid, grid) rest height of the topmost surface over the bed's grid
+
+    def face_part(self) -> np.ndarray:
+        """(M,) the part index of each face."""
+        return np.repeat(np.arange(len(self.parts)), [p.n_faces for p in self.parts])
 
 
 def grid_faces(n: int) -> np.ndarray:
@@ -76,5 +86,17 @@ def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:
     rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     uv_from_xy = np.column_stack([rot / spec.texture_mm, rng.uniform(0, 1, 2)])
     uv = np.column_stack([x.ravel(), y.ravel(), np.ones(n * n)]) @ uv_from_xy.T
-    return TissueMesh(vertices, grid_faces(n), uv, n, uv_from_xy)
+    faces = grid_faces(n)
+    return TissueMesh(vertices, faces, uv, n, uv_from_xy, (Part("bed", None, 0, len(vertices), 0, len(faces)),), z)
+
+
+def with_organs(bed: TissueMesh, spec: OrgansSpec, size_mm: float, solid_texture: str,
+                rng: np.random.Generator) -> TissueMesh:
+    """The bed with the organs of `spec` lying on it (the bed unchanged when there are none); texture
+    coordinates of every part from the bed's planar map of the rest (x, y)."""
+    vertices, faces, parts, envelope = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm, spec, solid_texture, rng)
+    if len(parts) == 1:
+        return bed
+    uv = np.column_stack([vertices[:, :2], np.ones(len(vertices))]) @ bed.uv_from_xy.T
+    return TissueMesh(vertices, faces, uv, bed.grid, bed.uv_from_xy, parts, envelope)
 

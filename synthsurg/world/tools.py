@@ -1,4 +1,5 @@
-"""Instrument primitives (a black shaft with steel jaws; an ultrasound probe block) and their passes.
+"""Instruments (graspers and a clip applier whose jaws open and close, a hook cautery, a suction cannula,
+an ultrasound probe) and their passes.
 
 A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
 (optionally dipping to touch and push the tissue, optionally stopping there a while to work) and
@@ -17,17 +18,43 @@ from synthsurg.spec import ToolsSpec
 
 PARK_MM = np.array([0.0, 0.0, -1.0e4])
 SHAFT_MM = 220.0
-# the parts' linear RGB base colours: a black insulated shaft, bare steel jaws, a grey plastic probe
-SHAFT, JAW, PROBE = 0, 1, 2
-PART_RGB = ((0.02, 0.02, 0.022), (0.45, 0.45, 0.47), (0.12, 0.12, 0.13))
+# the parts' linear RGB base colours, specular roughness and metalness: a black insulated shaft (smooth enough
+# to show a specular line along it), bare steel jaws and tips, a grey plastic probe, a titanium clip
+SHAFT, JAW, PROBE, CLIP = 0, 1, 2, 3
+PART_RGB = ((0.02, 0.02, 0.022), (0.45, 0.45, 0.47), (0.12, 0.12, 0.13), (0.55, 0.45, 0.30))
+PART_ROUGHNESS = (0.18, 0.30, 0.40, 0.25)
+PART_METALLIC = (0.0, 1.0, 0.2, 1.0)
+HAND_INSTRUMENTS = ("grasper", "maryland", "hook", "suction", "clip_applier")
+KINDS = HAND_INSTRUMENTS + ("probe",)
+JAW_MM = {"grasper": 11.0, "maryland": 10.0, "clip_applier": 7.0}  # jaw length (hinge to tip)
+CLEVIS_MM = 5.0  # the steel joint between the jaws' hinge and the shaft
+JAW_OPEN_DEG = {"grasper": 30.0, "maryland": 28.0, "clip_applier": 18.0}  # each jaw, fully open
 
 
 @dataclass(frozen=True, eq=False)
 class ToolMesh:
     kind: str
-    vertices_mm: np.ndarray  # local frame: tip at the origin, shaft along +z
+    vertices_mm: np.ndarray  # local frame: tip at the origin, shaft along +z (jaws closed)
     faces: np.ndarray
-    part: np.ndarray  # (N,) int: which part (SHAFT, JAW, PROBE) each vertex belongs to (parts share no vertex)
+    part: np.ndarray  # (N,) int: which part (SHAFT, JAW, PROBE, CLIP) each vertex belongs to (parts share no vertex)
+    jaw: np.ndarray | None = None  # (N,) +1 / -1: the vertex turns with the upper / lower jaw about the hinge, 0: not
+
+    @property
+    def hinge_mm(self) -> float:
+        return JAW_MM.get(self.kind, 0.0)
+
+    def opened(self, angle_deg: float) -> np.ndarray:
+        """Local vertices with each jaw turned open by angle_deg about the hinge (the local x axis at z = hinge_mm)."""
+        if self.jaw is None or angle_deg == 0:
+            return self.vertices_mm
+        v = self.vertices_mm.copy()
+        for side in (-1, 1):
+            m = self.jaw == side
+            a = np.radians(angle_deg) * side
+            y, z = v[m, 1], v[m, 2] - self.hinge_mm
+            v[m, 1] = np.cos(a) * y - np.sin(a) * z
+            v[m, 2] = np.sin(a) * y + np.cos(a) * z + self.hinge_mm
+        return v
 
 
 def _merge(parts, kinds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -38,26 +65,81 @@ def _merge(parts, kinds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64), part
 
 
+def _jaw(length_mm: float, width_mm: float, thick_mm: float, curve_mm: float, side: int):
+    """One jaw from its hinge (z = length_mm) to the tip (z = 0): a box tapered towards the tip, lying on
+    the `side` of the y = 0 plane, bent sideways (x) by curve_mm at the tip (Maryland)."""
+    import trimesh
+
+    jaw = trimesh.creation.box(extents=[width_mm, thick_mm, length_mm], transform=None)
+    jaw = jaw.subdivide().subdivide()
+    v = np.asarray(jaw.vertices, np.float64).copy()
+    v[:, 2] += length_mm / 2
+    taper = 0.45 + 0.55 * v[:, 2] / length_mm  # narrower at the tip
+    v[:, 0] *= taper
+    v[:, 1] = (v[:, 1] + thick_mm / 2) * taper * side  # the closing faces meet at y = 0
+    v[:, 0] += curve_mm * (1 - v[:, 2] / length_mm) ** 2
+    jaw.vertices = v
+    return jaw
+
+
 def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
+    """An instrument's mesh in its local frame, by kind: a Cadiere grasper (long, broad jaws), a Maryland
+    dissector (curved, slender jaws), a hook cautery (an L-shaped wire out of an insulated tip), a
+    suction-irrigation cannula (a steel tube), a clip applier (short jaws holding a titanium clip) or an
+    ultrasound probe (a rounded block)."""
     import trimesh
 
     r = shaft_radius_mm
-    shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
-    shaft.apply_translation([0, 0, SHAFT_MM / 2 + (0 if kind == "grasper" else 6)])
     if kind == "probe":  # a rounded block with the transducer face at the tip
+        shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
+        shaft.apply_translation([0, 0, SHAFT_MM / 2 + 6])
         block = trimesh.creation.box(extents=[3.2 * r, 5.5 * r, 8.0])
         block.apply_translation([0, 0, 4.0])
         v, f, part = _merge([shaft, block], [SHAFT, PROBE])
-    else:
-        jaws = []
-        for side in (-1, 1):
-            jaw = trimesh.creation.box(extents=[0.6 * r, 1.4 * r, 10.0])
-            rot = trimesh.transformations.rotation_matrix(np.radians(12 * side), [0, 1, 0])
-            jaw.apply_transform(rot)
-            jaw.apply_translation([side * 0.6 * r, 0, 5.0])
-            jaws.append(jaw)
-        v, f, part = _merge([shaft, *jaws], [SHAFT, JAW, JAW])
-    return ToolMesh(kind, v, f, part)
+        return ToolMesh(kind, v, f, part)
+    if kind == "suction":  # a steel cannula with a bevelled tip, as wide as the shaft
+        tube = trimesh.creation.cylinder(radius=0.8 * r, height=40.0, sections=24)
+        tube.apply_translation([0, 0, 20.0])
+        shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
+        shaft.apply_translation([0, 0, SHAFT_MM / 2 + 40.0])
+        v, f, part = _merge([tube, shaft], [JAW, SHAFT])
+        v = v.copy()
+        tip = v[:, 2] < 1e-6
+        v[tip, 2] = 0.5 * r * (1 + v[tip, 0] / (0.8 * r))  # the bevel
+        return ToolMesh(kind, v, f, part)
+    if kind == "hook":  # an L-shaped steel wire out of a white-tipped insulated shaft
+        wire = trimesh.creation.cylinder(radius=0.35, height=9.0, sections=12)
+        wire.apply_translation([0, 0, 4.5 + 0.35])
+        foot = trimesh.creation.cylinder(radius=0.35, height=3.5, sections=12)
+        foot.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+        foot.apply_translation([1.75 - 0.35, 0, 0.35])
+        shaft = trimesh.creation.cylinder(radius=0.7 * r, height=SHAFT_MM, sections=24)
+        shaft.apply_translation([0, 0, SHAFT_MM / 2 + 9.0])
+        v, f, part = _merge([wire, foot, shaft], [JAW, JAW, SHAFT])
+        return ToolMesh(kind, v, f, part)
+    if kind not in JAW_MM:
+        raise ValueError(f"unknown instrument kind {kind!r}")
+    length = JAW_MM[kind]
+    width, thick, curve = {"grasper": (1.3 * r, 0.55 * r, 0.0), "maryland": (0.8 * r, 0.45 * r, 0.5 * r),
+                           "clip_applier": (1.1 * r, 0.5 * r, 0.0)}[kind]
+    meshes = [_jaw(length, width, thick, curve, side) for side in (1, -1)]
+    kinds, jaw_side = [JAW, JAW], [1, -1]
+    clevis = trimesh.creation.cylinder(radius=0.85 * r, height=CLEVIS_MM, sections=24)
+    clevis.apply_translation([0, 0, length + CLEVIS_MM / 2])
+    shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
+    shaft.apply_translation([0, 0, SHAFT_MM / 2 + length + CLEVIS_MM])
+    meshes += [clevis, shaft]
+    kinds += [JAW, SHAFT]
+    jaw_side += [0, 0]
+    if kind == "clip_applier":  # a V-shaped titanium clip held between the jaws' tips
+        clip = trimesh.creation.box(extents=[0.9 * width, 0.5, 4.0])
+        clip.apply_translation([0, 0, 2.5])
+        meshes.append(clip)
+        kinds.append(CLIP)
+        jaw_side.append(0)
+    v, f, part = _merge(meshes, kinds)
+    jaw = np.concatenate([np.full(len(m.vertices), s) for m, s in zip(meshes, jaw_side)])
+    return ToolMesh(kind, v, f, part, jaw)
 
 
 @dataclass(frozen=True)
@@ -70,6 +152,7 @@ class ToolPass:
     axis: tuple[float, float, float]  # unit vector from the tip up the shaft
     touch_mm: float  # 0: passes over; > 0: dips this far below the rest surface mid-pass
     dwell_s: float = 0.0  # of duration_s, spent stopped mid-pass
+    jaw_hz: float = 0.0  # the jaws open and close this often (0: they stay closed)
 
     SWAY_MM = 1.5  # a hand holding a tool still: it sways along the path by this much at SWAY_HZ
     SWAY_HZ = 0.5
@@ -77,6 +160,12 @@ class ToolPass:
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s <= self.start_s + self.duration_s
+
+    def jaw_deg(self, t_s: float) -> float:
+        """How far each jaw is open: closed at the pass's start, opening and closing jaw_hz times a second."""
+        if not self.jaw_hz:
+            return 0.0
+        return JAW_OPEN_DEG.get(self.kind, 0.0) * float(0.5 - 0.5 * np.cos(2 * np.pi * self.jaw_hz * (t_s - self.start_s)))
 
     def tip(self, t_s: float, surface_z: Callable[[float, float], float]) -> np.ndarray:
         """The tip's position; surface_z gives the rest height of the tissue under (x, y)."""
@@ -104,7 +193,8 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
     n = max(1, int(round(rate * duration_s / 60))) if rate > 0 else 0
     passes = []
     for i in range(n):
-        kind = spec.kind if spec.kind != "mixed" else str(rng.choice(["grasper", "probe"]))
+        kind = {"mixed": lambda: str(rng.choice(["grasper", "probe"])),
+                "instruments": lambda: str(rng.choice(HAND_INSTRUMENTS))}.get(spec.kind, lambda: spec.kind)()
         dwell = uniform(rng, spec.dwell_s)
         dur = min(uniform(rng, spec.pass_s) + dwell, duration_s)
         dwell = min(dwell, 0.8 * dur)
@@ -122,8 +212,9 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
         back = np.array([np.cos(a), np.sin(a), 0.0])  # the shaft's direction from the tip, seen from above
         axis = back * np.cos(elev) + np.array([0, 0, np.sin(elev)])
         touch = uniform(rng, spec.push_mm) if rng.random() < spec.touch_fraction else 0.0
+        jaw_hz = uniform(rng, spec.jaw_hz) if kind in JAW_MM else 0.0
         passes.append(ToolPass(kind, float(start), float(dur), tuple(map(float, entry)), tuple(map(float, exit_)),
-                               tuple(map(float, axis)), float(touch), float(dwell)))
+                               tuple(map(float, axis)), float(touch), float(dwell), float(jaw_hz)))
     return passes
 
 
@@ -143,4 +234,4 @@ def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable[
     if not tp.active(t_s):
         return mesh.vertices_mm + PARK_MM, PARK_MM
     tip = tp.tip(t_s, surface_z)
-    return mesh.vertices_mm @ rotation_to(np.array(tp.axis)).T + tip, tip
+    return mesh.opened(tp.jaw_deg(t_s)) @ rotation_to(np.array(tp.axis)).T + tip, tip

@@ -37,9 +37,57 @@ def ideal_pixel(rect, view, r_rect_to_cam, uv_rect, k_render):
     return h[:2]
 
 
+ORGANS = {"solid": 1, "bowel": 2, "fat": 1, "fascia": 1, "spread_mm": 12.0}
+
+
+@pytest.fixture(scope="module", params=["bed", "organs"])
+def scene(request):
+    """The bed alone, and the bed with organs lying on it (each organ its own Mitsuba shape)."""
+    return setup(tiny_spec(tools={"passes_per_min": 0}, organs=ORGANS if request.param == "organs" else {}))
+
+
 @pytest.fixture(scope="module")
-def scene():
-    return setup(tiny_spec(tools={"passes_per_min": 0}))
+def organ_scene():
+    return setup(tiny_spec(tools={"passes_per_min": 0}, organs=ORGANS))
+
+
+def test_mitsuba_rays_hit_the_points_of_every_organ(organ_scene):
+    """Material points on each organ, projected with our calibration: Mitsuba's own rays through those pixels
+    hit the very triangle (the organ's shape's triangle mapped back to the whole tissue mesh) and the point,
+    within 0.05 rectified px."""
+    world, views, rect, renderer = organ_scene
+    rng = np.random.default_rng(1)
+    state = world.state(9)
+    renderer.update(state)
+    for part in world.tissue.parts:
+        faces = np.arange(part.first_face, part.first_face + part.n_faces)
+        centroid = state.tissue_mm[world.tissue.faces[faces]].mean(axis=1)
+        _, uv_c, _, front = to_rectified(centroid, state.world_from_left, rect)
+        inside = front & (uv_c[:, 0] > 5) & (uv_c[:, 0] < world.rig.width_px - 5) & (uv_c[:, 1] > 5) \
+            & (uv_c[:, 1] < world.rig.height_px - 5)
+        chosen = rng.choice(faces[inside], size=min(300, inside.sum()), replace=False)
+        points = [MaterialPoint(int(f), tuple(rng.dirichlet([1, 1, 1]))) for f in chosen]
+        x = positions(points, world.tissue.faces, state.tissue_mm)
+        _, uv_l, _, _ = to_rectified(x, state.world_from_left, rect)
+        px = np.array([ideal_pixel(rect, 0, rect.r1.T, uv, views[0].k_render) for uv in uv_l])
+        o, d = renderer.camera_rays(0, px)
+        t, what, face, _ = renderer.surface_hits(o, d)
+        same = (what == 0) & (face == chosen)  # seen (not behind another organ or its own far side)
+        assert same.sum() >= 20, part.kind
+        hit = o + t[:, None] * d / np.linalg.norm(d, axis=1, keepdims=True)
+        _, hl, _, _ = to_rectified(hit[same], state.world_from_left, rect)
+        assert np.abs(hl - uv_l[same]).max() < 0.05, part.kind
+        assert np.all(what[~same] >= 0)  # the rest hit something too: an organ in front (none fell between)
+
+
+def test_only_changed_shapes_are_uploaded(organ_scene):
+    world, views, rect, renderer = organ_scene
+    renderer.update(world.state(3))
+    before = dict(renderer._uploaded)
+    renderer.update(world.state(3))
+    assert all(renderer._uploaded[k] is v for k, v in before.items())  # nothing moved: nothing uploaded
+    renderer.update(world.state(4))
+    assert all(renderer._uploaded[k] is not before[k] for k in before if k.startswith(("tissue", "organ")))
 
 
 def test_mitsuba_rays_through_our_pixels_hit_the_point(scene):

@@ -117,16 +117,40 @@ def test_pose_between_frames_is_interpolated():
     assert w.state(2, 0.5).t_s == pytest.approx(2.5 / 25)
 
 
-def test_graspers_have_a_black_shaft_and_steel_jaws():
-    from synthsurg.world.tools import JAW, PROBE, SHAFT, tool_mesh
+def test_graspers_have_a_black_shaft_and_steel_jaws_that_open():
+    from synthsurg.world.tools import CLEVIS_MM, CLIP, JAW, KINDS, PROBE, SHAFT, SHAFT_MM, tool_mesh
 
     g = tool_mesh("grasper", 2.5)
     assert len(g.part) == len(g.vertices_mm) and set(g.part) == {SHAFT, JAW}
-    assert g.vertices_mm[g.part == JAW, 2].max() < 11.0  # 10 mm jaws at the tip
-    assert g.vertices_mm[g.part == SHAFT, 2].max() == pytest.approx(220.0)
+    assert g.vertices_mm[g.part == JAW, 2].max() == pytest.approx(11.0 + CLEVIS_MM)  # 11 mm jaws and the clevis
+    assert g.vertices_mm[g.part == SHAFT, 2].max() == pytest.approx(SHAFT_MM + 11.0 + CLEVIS_MM)
+    assert g.vertices_mm[:, 2].min() == pytest.approx(0.0)  # the tip at the origin
+    # each jaw turns about the hinge (x axis at z = 11): open by 30 degrees, a tip point (y0, 0) moves to
+    # (y0 cos 30 + 11 sin 30 * side, 11 - 11 cos 30 + y0 sin 30 * side) -- check it on the jaws' tip vertices
+    opened = g.opened(30.0)
+    for side in (1, -1):
+        tip = (g.jaw == side) & (g.vertices_mm[:, 2] < 1e-9)
+        y0 = g.vertices_mm[tip, 1]
+        a = np.radians(30.0) * side
+        assert np.allclose(opened[tip, 1], np.cos(a) * y0 + np.sin(a) * 11.0)
+        assert np.allclose(opened[tip, 2], 11.0 - np.cos(a) * 11.0 + np.sin(a) * y0)
+    assert np.array_equal(opened[g.jaw == 0], g.vertices_mm[g.jaw == 0])  # clevis and shaft stay
+    assert np.array_equal(g.opened(0.0), g.vertices_mm)
     p = tool_mesh("probe", 4.0)
     assert np.all(p.part[p.vertices_mm[:, 2] > 8.5] == SHAFT)  # the 8 mm block is grey plastic
     assert np.all(p.part[p.vertices_mm[:, 2] < 5.5] == PROBE)
+    assert CLIP in tool_mesh("clip_applier", 2.5).part
+    for kind in KINDS:  # every kind's tip at the origin, its shaft up +z
+        m = tool_mesh(kind, 2.5)
+        assert m.vertices_mm[:, 2].min() == pytest.approx(0.0, abs=1e-9) and m.vertices_mm[:, 2].max() > SHAFT_MM
+
+
+def test_jaws_open_and_close_during_a_pass():
+    from synthsurg.world.tools import ToolPass
+
+    tp = ToolPass("grasper", 2.0, 4.0, (0.0, 0.0, 5.0), (10.0, 0.0, 5.0), (0.0, 0.0, 1.0), 0.0, 0.0, 0.5)
+    assert tp.jaw_deg(2.0) == 0.0 and tp.jaw_deg(3.0) == pytest.approx(30.0) and tp.jaw_deg(4.0) == pytest.approx(0.0)
+    assert ToolPass("hook", 2.0, 4.0, (0.0, 0.0, 5.0), (10.0, 0.0, 5.0), (0.0, 0.0, 1.0), 0.0).jaw_deg(3.0) == 0.0
 
 
 def test_tool_passes_follow_the_rate_one_per_slot():
