@@ -52,11 +52,6 @@ class World:
     gloss: float = 1.0  # this video's specular roughness is divided by this
 
     @property
-    def texture(self) -> np.ndarray:
-        """sRGB uint8 (H, W, 3) albedo of the bed."""
-        return self.maps[0].albedo
-
-    @property
     def n_frames(self) -> int:
         return len(self.poses)
 

@@ -28,3 +28,26 @@ def test_library_is_what_the_script_makes_and_maps_are_deterministic():
             assert np.array_equal(getattr(made, m), getattr(stored, m)), (name, m)
     a, b = (tissue_maps(np.random.default_rng(3), 64, PALETTES["heart"]) for _ in range(2))
     assert np.array_equal(a.albedo, b.albedo) and a.albedo.shape == (64, 64, 3) and a.bump.dtype == np.uint8
+
+
+def test_recolour_turns_hue_and_scales_saturation():
+    from synthsurg.world.texture import TissueMaps, recolour
+
+    grey = np.zeros((2, 2), np.uint8)
+    red = TissueMaps(np.full((2, 2, 3), (255, 0, 0), np.uint8), grey, grey)
+    assert recolour(red, 0.0, 1.0) is red
+    assert np.array_equal(recolour(red, 120.0, 1.0).albedo[0, 0], (0, 255, 0))  # red turned by 120 deg: green
+    assert np.array_equal(recolour(red, 0.0, 0.5).albedo[0, 0], (255, 128, 128))  # half the saturation: V (1 - S)
+    assert recolour(red, 120.0, 1.0).roughness is grey  # only the albedo changes
+
+
+def test_lobules_peak_at_their_centres_and_tile():
+    from synthsurg.world.texture import lobules
+
+    cells = lobules(np.random.default_rng(0), 64, 16)
+    assert cells.shape == (64, 64) and cells.max() == 1.0 and 0 <= cells.min() < 0.5
+    assert (cells == 1.0).sum() <= 16  # 1 only at the centres (fewer if two fall on one pixel)
+    # a lobule straddling the edge continues on the other side: rolling the tile changes nothing there
+    seam = np.abs(cells[:, 0] - cells[:, -1]).max()
+    inner = np.abs(np.diff(cells, axis=1)).max()
+    assert seam <= inner + 1e-6
