@@ -121,8 +121,9 @@ class MotionSpec:
 @dataclass(frozen=True)
 class ToolsSpec:
     passes_per_min: Range = _f((4.0, 8.0), 0, 120, "instrument passes over the target per minute of video")
-    kind: str = _f("grasper", doc="grasper (Cadiere) | maryland | hook | suction | clip_applier | probe | mixed (grasper "
-                   "or probe) | instruments (any of the first five, drawn per pass)")
+    kind: str = _f("grasper", doc="grasper (Cadiere) | maryland | hook | suction | clip_applier | needle_driver (with a "
+                   "needle and thread: event n_o) | probe | mixed (grasper or probe) | instruments (any of the first "
+                   "six, drawn per pass)")
     jaw_hz: Range = _f((0.0, 0.0), 0, 20, "jawed instruments open and close their jaws this often while in view")
     shaft_radius_mm: float = _f(2.5, 0.5, 10)
     pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
@@ -224,7 +225,8 @@ class SceneSpec:
 
 
 _CHOICES = {("video", "stack"): ("horizontal", "vertical"),
-            ("video", "x264_preset"): ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"), ("tools", "kind"): ("grasper", "maryland", "hook", "suction", "clip_applier", "probe", "mixed", "instruments"),
+            ("video", "x264_preset"): ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"), ("tools", "kind"): ("grasper", "maryland", "hook", "suction", "clip_applier", "needle_driver", "probe", "mixed",
+                                 "instruments"),
             ("tissue", "palette"): ("abdomen", "kidney", "heart", "liver", "bowel", "fat", "fascia", "peritoneum"),
             ("camera", "path"): ("static", "robotic", "handheld")}
 

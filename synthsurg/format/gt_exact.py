@@ -19,10 +19,11 @@ from synthsurg.format.surgt import GTFrame
 HEADER = ("frame,visible,difficult,reasons,u_left_px,v_left_px,u_right_px,v_right_px,"
           "x_rect_mm,y_rect_mm,z_rect_mm")
 # why a frame is not visible or difficult: out_of_view, back_facing, occluded_tool, occluded_tissue (the point
-# itself); motion, hidden_tool, hidden_tissue (most of its 2.5 mm patch hidden, and by what), highlight, smoke,
+# itself) and occluded_suture (a needle or its thread); motion, hidden_tool, hidden_tissue, hidden_suture (most of
+# its 2.5 mm patch hidden, and by what), highlight, smoke,
 # blood; span (a short gap inside a difficult span)
 REASONS = ("out_of_view", "back_facing", "occluded_tool", "occluded_tissue", "motion", "hidden_tool",
-           "hidden_tissue", "highlight", "smoke", "blood", "span")
+           "hidden_tissue", "highlight", "smoke", "blood", "span", "occluded_suture", "hidden_suture")
 
 
 @dataclass(frozen=True)

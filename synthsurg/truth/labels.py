@@ -45,7 +45,13 @@ def _occlusion(centres: np.ndarray, targets: np.ndarray, first_hits: FirstHits, 
 
 def label_frame(state: FrameState, points: list[MaterialPoint], faces: np.ndarray, rect: Rectification,
                 width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits,
-                previous: list[KeypointFrame] | None) -> list[KeypointFrame]:
+                previous: list[KeypointFrame] | None, occluders: Sequence[str] = ()) -> list[KeypointFrame]:
+    """Each point's label in this frame. occluders[i] names what tool i is as an occluder (`tool` where not
+    given, or `suture`): the reason occluded_/hidden_ + that, or + `tissue`."""
+
+    def by(code) -> str:
+        return "tissue" if code <= 0 else (occluders[code - 1] if code - 1 < len(occluders) else "tool")
+
     x_world = positions(points, faces, state.tissue_mm)
     normals = face_normals(points, faces, state.tissue_mm)
     x_rect, uv_l, uv_r, in_front = to_rectified(x_world, state.world_from_left, rect)
@@ -62,16 +68,17 @@ def label_frame(state: FrameState, points: list[MaterialPoint], faces: np.ndarra
         if np.any(to_cams @ normals[k] <= 0):
             reasons.append("back_facing")
         if blocked[:, k].any():
-            reasons.append("occluded_tool" if np.any(what[blocked[:, k], k] > 0) else "occluded_tissue")
+            hits = what[blocked[:, k], k]
+            reasons.append(f"occluded_{by(hits.max())}")  # a tool (the first) before tissue
         visible = not reasons
         difficult = False
         box_l = box_r = None
         if visible:
             if previous is not None and np.linalg.norm(uv_l[k] - np.array(previous[k].uv_left)) > spec.difficult_motion_px:
                 reasons.append("motion")
-            fraction, by_tool = _hidden_fraction(x_world[k], normals[k], centres, first_hits, spec)
+            fraction, code = _hidden_fraction(x_world[k], normals[k], centres, first_hits, spec)
             if fraction > spec.difficult_hidden_fraction:
-                reasons.append("hidden_tool" if by_tool else "hidden_tissue")
+                reasons.append(f"hidden_{by(code)}")
             to_light = (light - x_world[k]) / np.linalg.norm(light - x_world[k])
             for c in to_cams:
                 half = c / np.linalg.norm(c) + to_light
@@ -88,9 +95,10 @@ def label_frame(state: FrameState, points: list[MaterialPoint], faces: np.ndarra
 
 
 def _hidden_fraction(x: np.ndarray, n: np.ndarray, centres: np.ndarray, first_hits: FirstHits,
-                     spec: TruthSpec) -> tuple[float, bool]:
+                     spec: TruthSpec) -> tuple[float, int]:
     """Largest share over the cameras of the sphere's surface patch (a disk of its radius in the tangent plane)
-    hidden from a camera, and whether tools hide most of it there (else tissue: a lobe, a fold)."""
+    hidden from a camera, and what hides most of it there: the surface code of the tool hiding most of it
+    where tools hide at least half of it, else 0 (tissue: a lobe, a fold, another organ)."""
     a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
     a /= np.linalg.norm(a)
     b = np.cross(n, a)
@@ -98,8 +106,9 @@ def _hidden_fraction(x: np.ndarray, n: np.ndarray, centres: np.ndarray, first_hi
     # the flat disk dips below a curved surface by a fraction of a mm: only clearer blockers count
     blocked, what = _occlusion(centres, patch, first_hits, max(spec.occlusion_tolerance_mm, 0.3 * spec.sphere_radius_mm))
     worst = int(blocked.mean(axis=1).argmax())
-    by_tool = blocked[worst] & (what[worst] > 0)
-    return float(blocked[worst].mean()), bool(2 * by_tool.sum() >= blocked[worst].sum() > 0)
+    codes = what[worst][blocked[worst] & (what[worst] > 0)]
+    tool = int(np.bincount(codes).argmax()) if 2 * len(codes) >= blocked[worst].sum() > 0 else 0
+    return float(blocked[worst].mean()), tool
 
 
 def texture_contrast(texture: np.ndarray) -> np.ndarray:

@@ -104,7 +104,7 @@ class VideoTruth:
         world, rig, spec = self.world, self.world.rig, self.world.spec
         faces = world.tissue.faces
         labels = image_difficulty(label_frame(state, self.points, faces, self.rect, rig.width_px, rig.height_px,
-                                              spec.truth, first_hits, self.previous),
+                                              spec.truth, first_hits, self.previous, world.occluders),
                                   self.points, world, state.t_s, self.smoke)
         x = positions(self.points, faces, state.tissue_mm)
         for k, kf in enumerate(labels):

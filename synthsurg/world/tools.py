@@ -1,5 +1,5 @@
 """Instruments (graspers and a clip applier whose jaws open and close, a hook cautery, a suction cannula,
-an ultrasound probe) and their passes.
+a needle driver holding a curved needle whose thread runs into the tissue, an ultrasound probe) and their passes.
 
 A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
 (optionally dipping to touch and push the tissue, optionally stopping there a while to work) and
@@ -8,6 +8,7 @@ leaves. Outside its pass a tool is parked far below the tissue, where no camera 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
@@ -20,13 +21,16 @@ PARK_MM = np.array([0.0, 0.0, -1.0e4])
 SHAFT_MM = 220.0
 # the parts' linear RGB base colours, specular roughness and metalness: a black insulated shaft (smooth enough
 # to show a specular line along it), bare steel jaws and tips, a grey plastic probe, a titanium clip
-SHAFT, JAW, PROBE, CLIP = 0, 1, 2, 3
-PART_RGB = ((0.02, 0.02, 0.022), (0.45, 0.45, 0.47), (0.12, 0.12, 0.13), (0.55, 0.45, 0.30))
-PART_ROUGHNESS = (0.18, 0.30, 0.40, 0.25)
-PART_METALLIC = (0.0, 1.0, 0.2, 1.0)
-HAND_INSTRUMENTS = ("grasper", "maryland", "hook", "suction", "clip_applier")
+SHAFT, JAW, PROBE, CLIP, THREAD = 0, 1, 2, 3, 4
+PART_RGB = ((0.02, 0.02, 0.022), (0.45, 0.45, 0.47), (0.12, 0.12, 0.13), (0.55, 0.45, 0.30), (0.10, 0.04, 0.22))
+PART_ROUGHNESS = (0.18, 0.30, 0.40, 0.25, 0.45)
+PART_METALLIC = (0.0, 1.0, 0.2, 1.0, 0.0)
+HAND_INSTRUMENTS = ("grasper", "maryland", "hook", "suction", "clip_applier", "needle_driver")
 KINDS = HAND_INSTRUMENTS + ("probe",)
-JAW_MM = {"grasper": 11.0, "maryland": 10.0, "clip_applier": 7.0}  # jaw length (hinge to tip)
+JAW_MM = {"grasper": 11.0, "maryland": 10.0, "clip_applier": 7.0, "needle_driver": 8.0}  # jaw length (hinge to tip)
+SUTURE = "suture"  # the needle a needle driver holds and its thread: an occluder of its own (event n_o)
+NEEDLE_RADIUS_MM, NEEDLE_WIRE_MM, THREAD_MM = 6.0, 0.35, 0.2  # the needle's curve and wire, the thread's radius
+THREAD_RINGS, THREAD_SECTORS, NEEDLE_RINGS = 64, 6, 24
 CLEVIS_MM = 5.0  # the steel joint between the jaws' hinge and the shaft
 JAW_OPEN_DEG = {"grasper": 30.0, "maryland": 28.0, "clip_applier": 18.0}  # each jaw, fully open
 
@@ -117,11 +121,13 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
         shaft.apply_translation([0, 0, SHAFT_MM / 2 + 9.0])
         v, f, part = _merge([wire, foot, shaft], [JAW, JAW, SHAFT])
         return ToolMesh(kind, v, f, part)
+    if kind == SUTURE:
+        return suture_mesh()
     if kind not in JAW_MM:
         raise ValueError(f"unknown instrument kind {kind!r}")
     length = JAW_MM[kind]
     width, thick, curve = {"grasper": (1.3 * r, 0.55 * r, 0.0), "maryland": (0.8 * r, 0.45 * r, 0.5 * r),
-                           "clip_applier": (1.1 * r, 0.5 * r, 0.0)}[kind]
+                           "clip_applier": (1.1 * r, 0.5 * r, 0.0), "needle_driver": (0.9 * r, 0.5 * r, 0.0)}[kind]
     meshes = [_jaw(length, width, thick, curve, side) for side in (1, -1)]
     kinds, jaw_side = [JAW, JAW], [1, -1]
     clevis = trimesh.creation.cylinder(radius=0.85 * r, height=CLEVIS_MM, sections=24)
@@ -142,6 +148,58 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
     return ToolMesh(kind, v, f, part, jaw)
 
 
+def _tube_faces(rings: int, sectors: int, first: int = 0) -> np.ndarray:
+    """Faces of an open tube of `rings` rings of `sectors` vertices (ring-major), outward for a counter-clockwise
+    ring around a line running from ring 0 onwards."""
+    j = np.arange(sectors)
+    i = np.arange(rings - 1)[:, None]
+    a, b = first + i * sectors + j, first + i * sectors + (j + 1) % sectors
+    return np.concatenate([np.stack([a, b, b + sectors], -1).reshape(-1, 3),
+                           np.stack([a, b + sectors, a + sectors], -1).reshape(-1, 3)]).astype(np.int64)
+
+
+def tube_vertices(line_mm: np.ndarray, radius_mm: float, sectors: int) -> np.ndarray:
+    """Rings of `sectors` vertices around a polyline (n, 3), each ring in the plane normal to the line there."""
+    t = np.gradient(line_mm, axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    ref = np.where(np.abs(t[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    u = np.cross(t, ref)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    w = np.cross(t, u)
+    phi = 2 * np.pi * np.arange(sectors) / sectors
+    ring = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * w[:, None, :]
+    return (line_mm[:, None, :] + radius_mm * ring).reshape(-1, 3)
+
+
+def needle_line_mm() -> np.ndarray:
+    """The needle's centre line in the driver's frame: a 3/8 circle of NEEDLE_RADIUS_MM held at its middle
+    by the jaws' tip (the origin), across the jaws (x) and curving away from the shaft (-z)."""
+    phi = np.linspace(np.pi / 2 - 3 * np.pi / 8, np.pi / 2 + 3 * np.pi / 8, NEEDLE_RINGS)
+    r = NEEDLE_RADIUS_MM
+    return np.stack([r * np.cos(phi), np.zeros_like(phi), 1.0 - r * (1 - np.sin(phi))], 1)
+
+
+def suture_mesh() -> ToolMesh:
+    """The needle (steel) and its thread (dyed violet), as one occluder: fixed topology, vertices per frame
+    (suture_vertices). The rest vertices lie along the needle and a straight thread."""
+    needle = tube_vertices(needle_line_mm(), NEEDLE_WIRE_MM, THREAD_SECTORS)
+    tail = needle_line_mm()[-1]
+    thread = tube_vertices(tail + np.outer(np.linspace(0, 40, THREAD_RINGS), [1.0, 0, 0]), THREAD_MM, THREAD_SECTORS)
+    v = np.concatenate([needle, thread])
+    f = np.concatenate([_tube_faces(NEEDLE_RINGS, THREAD_SECTORS), _tube_faces(THREAD_RINGS, THREAD_SECTORS, len(needle))])
+    part = np.concatenate([np.full(len(needle), JAW), np.full(len(thread), THREAD)])
+    return ToolMesh(SUTURE, v, f, part)
+
+
+def thread_line_mm(tail_mm: np.ndarray, anchor_mm: np.ndarray, sag: float) -> np.ndarray:
+    """The thread from the needle's tail to where it enters the tissue: a quadratic Bezier whose middle
+    control point hangs `sag` of the span below the chord (the thread droops over the tissue)."""
+    span = np.linalg.norm(anchor_mm - tail_mm)
+    mid = (tail_mm + anchor_mm) / 2 - np.array([0.0, 0.0, sag * span])
+    s = np.linspace(0, 1, THREAD_RINGS)[:, None]
+    return (1 - s) ** 2 * tail_mm + 2 * s * (1 - s) * mid + s ** 2 * anchor_mm
+
+
 @dataclass(frozen=True)
 class ToolPass:
     kind: str
@@ -153,6 +211,7 @@ class ToolPass:
     touch_mm: float  # 0: passes over; > 0: dips this far below the rest surface mid-pass
     dwell_s: float = 0.0  # of duration_s, spent stopped mid-pass
     jaw_hz: float = 0.0  # the jaws open and close this often (0: they stay closed)
+    anchor_mm: tuple[float, float, float] | None = None  # suture: where its thread enters the tissue (rest)
 
     SWAY_MM = 1.5  # a hand holding a tool still: it sways along the path by this much at SWAY_HZ
     SWAY_HZ = 0.5
@@ -212,9 +271,12 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
         back = np.array([np.cos(a), np.sin(a), 0.0])  # the shaft's direction from the tip, seen from above
         axis = back * np.cos(elev) + np.array([0, 0, np.sin(elev)])
         touch = uniform(rng, spec.push_mm) if rng.random() < spec.touch_fraction else 0.0
-        jaw_hz = uniform(rng, spec.jaw_hz) if kind in JAW_MM else 0.0
+        jaw_hz = uniform(rng, spec.jaw_hz) if kind in JAW_MM and kind != "needle_driver" else 0.0
         passes.append(ToolPass(kind, float(start), float(dur), tuple(map(float, entry)), tuple(map(float, exit_)),
                                tuple(map(float, axis)), float(touch), float(dwell), float(jaw_hz)))
+        if kind == "needle_driver":  # its needle and thread, entering the tissue beside the target
+            passes.append(dataclasses.replace(passes[-1], kind=SUTURE, touch_mm=0.0,
+                                              anchor_mm=tuple(map(float, over - 8.0 * d))))
     return passes
 
 
@@ -234,4 +296,20 @@ def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable[
     if not tp.active(t_s):
         return mesh.vertices_mm + PARK_MM, PARK_MM
     tip = tp.tip(t_s, surface_z)
-    return mesh.opened(tp.jaw_deg(t_s)) @ rotation_to(np.array(tp.axis)).T + tip, tip
+    rot = rotation_to(np.array(tp.axis))
+    if mesh.kind == SUTURE:
+        return suture_vertices(tip, rot, tp, surface_z), tip
+    return mesh.opened(tp.jaw_deg(t_s)) @ rot.T + tip, tip
+
+
+def suture_vertices(tip_mm: np.ndarray, rot: np.ndarray, tp: ToolPass, surface_z) -> np.ndarray:
+    """The needle in the driver's jaws (at its tip, in its frame) and the thread from the needle's tail to the
+    anchor on the tissue's rest surface, drooping to lie over the tissue between them."""
+    needle = needle_line_mm() @ rot.T + tip_mm
+    ax, ay, _ = tp.anchor_mm
+    anchor = np.array([ax, ay, surface_z(ax, ay)])
+    line = thread_line_mm(needle[-1], anchor, 0.25)
+    under = np.array([surface_z(x, y) for x, y in line[:, :2]]) + THREAD_MM + 0.3
+    line[:, 2] = np.maximum(line[:, 2], under)  # lies on the tissue rather than through it
+    return np.concatenate([tube_vertices(needle, NEEDLE_WIRE_MM, THREAD_SECTORS),
+                           tube_vertices(line, THREAD_MM, THREAD_SECTORS)])

@@ -221,3 +221,42 @@ def test_blood_pool_renders_where_the_blood_map_puts_it():
         assert len(rows) > 10 and np.hypot(cols.mean() - want[0], rows.mean() - want[1]) < 1.0
         assert np.hypot(cols - want[0], rows - want[1]).max() < 8  # a 4 mm pool at this scale: a few pixels
         assert (bloody[view][changed][:, 1:] < clean[view][changed][:, 1:]).all(axis=1).mean() > 0.9  # red: less G, B
+
+
+def test_a_thread_over_the_keypoint_occludes_it_as_a_suture():
+    """A needle driver's thread lying over the tissue: the tissue point right behind a thread point (Mitsuba's
+    own rays: first the thread, then the tissue) is occluded, and the reason names the suture (event n_o)."""
+    from synthsurg.world.tools import SUTURE, THREAD, tool_mesh
+
+    spec = tiny_spec(tools={"kind": "needle_driver", "passes_per_min": 60, "pass_s": [0.9, 0.9], "height_mm": [2, 2],
+                            "offset_mm": [0, 0], "touch_fraction": 0.0},
+                     video={"n_frames": 24}, camera={"path": "static"}, motion={"rigid": True})
+    world, views, rect, renderer = setup(spec, seed=2)
+    assert world.occluders[1] == SUTURE
+    tp = world.passes[1]
+    frame = int(round((tp.start_s + 0.5 * tp.duration_s) * spec.video.fps_hz))
+    state = world.state(frame)
+    renderer.update(state)
+    part = tool_mesh(SUTURE, spec.tools.shaft_radius_mm).part
+    rings = state.tools_mm[1][part == THREAD].reshape(-1, 6, 3).mean(axis=1)
+    eye = state.world_from_left[:3, 3]
+    found = 0
+    for p in rings[len(rings) // 4:-len(rings) // 4:4]:  # thread points away from its ends
+        d = (p - eye) / np.linalg.norm(p - eye)
+        t, what, _, _ = renderer.surface_hits(eye[None], d[None])
+        if what[0] != 2:
+            continue  # this thread point is hidden itself (by the driver) or missed between triangles
+        origin, what2 = eye, what
+        for _ in range(4):  # through the thread (its front, then its back) to the tissue behind it
+            origin = origin + (t[0] + 1e-3) * d
+            t, what2, face, uv = renderer.surface_hits(origin[None], d[None])
+            if what2[0] != 2:
+                break
+        if what2[0] != 0:
+            continue
+        point = [MaterialPoint(int(face[0]), (1 - uv[0, 0] - uv[0, 1], uv[0, 0], uv[0, 1]))]
+        kf = label_frame(state, point, world.tissue.faces, rect, world.rig.width_px, world.rig.height_px, TruthSpec(),
+                         renderer.first_hits, None, world.occluders)[0]
+        assert not kf.visible and "occluded_suture" in kf.reasons.split("+"), kf.reasons
+        found += 1
+    assert found >= 3

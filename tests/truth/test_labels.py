@@ -24,3 +24,39 @@ def test_mark_difficult_adds_the_reason_to_visible_frames_only():
     out = mark_difficult([seen, hard, hidden, seen], [True, True, True, False], "span")
     assert out[0].difficult and out[0].reasons == "span" and out[1].reasons == "motion+span"
     assert out[2] == hidden and out[3] == seen
+
+
+def test_occlusion_reasons_name_what_occludes_and_map_to_event_types():
+    """A fake ray cast that blocks every ray with one surface code: the reason names that code's occluder
+    class (tissue, an instrument, or a needle/thread, event n_o)."""
+    import numpy as np
+
+    from synthsurg.format.rectify import stereo_rectify
+    from synthsurg.spec import TruthSpec
+    from synthsurg.truth.events import frame_types
+    from synthsurg.truth.keypoints import MaterialPoint
+    from synthsurg.truth.labels import label_frame
+    from synthsurg.world.timeline import build_world
+    from tests.conftest import tiny_spec
+
+    world = build_world(tiny_spec(tools={"passes_per_min": 0}), 0, 0)
+    rig, state = world.rig, world.state(0)
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    centre = int(np.argmin(np.linalg.norm(state.tissue_mm[world.tissue.faces[:, 0]] - world.target_mm, axis=1)))
+    point = [MaterialPoint(centre, (1 / 3, 1 / 3, 1 / 3))]
+
+    def blocked_by(code):
+        return lambda o, d: (np.full(len(o), 1.0), np.full(len(o), code))
+
+    def reasons(code, occluders):
+        return label_frame(state, point, world.tissue.faces, rect, rig.width_px, rig.height_px, TruthSpec(),
+                           blocked_by(code), None, occluders)[0].reasons
+
+    assert reasons(0, ("tool", "suture")) == "occluded_tissue"
+    assert reasons(1, ("tool", "suture")) == "occluded_tool"
+    assert reasons(2, ("tool", "suture")) == "occluded_suture"
+    assert reasons(1, ()) == "occluded_tool"  # unnamed tools are instruments
+    assert frame_types("occluded_suture", False) == {"n_o"} and frame_types("hidden_suture", True) == {"n_o", "d"}
+    clear = label_frame(state, point, world.tissue.faces, rect, rig.width_px, rig.height_px, TruthSpec(),
+                        lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1)), None, ("tool", "suture"))[0]
+    assert clear.visible and "occluded" not in clear.reasons

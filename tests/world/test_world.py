@@ -195,3 +195,29 @@ def test_robotic_camera_target_stays_within_its_wander_radius():
     views = camera_views(spec, np.arange(0, 60, 0.04), np.random.default_rng(0))
     r = np.hypot(views[:, 0], views[:, 1])
     assert r.max() <= 10.0 + 1e-9 and np.ptp(views[:, 0]) > 10.0  # moves across the disc, never out of it
+
+
+def test_a_needle_driver_pass_brings_its_needle_and_thread():
+    from synthsurg.spec import ToolsSpec
+    from synthsurg.world.tools import SUTURE, THREAD, THREAD_MM, needle_line_mm, rotation_to, sample_passes, \
+        suture_vertices, tool_mesh
+
+    passes = sample_passes(ToolsSpec(kind="needle_driver", passes_per_min=(6.0, 6.0)), 10.0, np.zeros(3), 60.0,
+                           np.random.default_rng(0))
+    assert [p.kind for p in passes] == ["needle_driver", SUTURE]
+    driver, suture = passes
+    assert suture.start_s == driver.start_s and suture.entry_mm == driver.entry_mm and suture.anchor_mm is not None
+    mesh = tool_mesh(SUTURE, 2.5)
+    t = driver.start_s + driver.duration_s / 2
+
+    def flat(x, y):
+        return 0.0
+
+    tip = driver.tip(t, flat)
+    v = suture_vertices(tip, rotation_to(np.array(driver.axis)), suture, flat)
+    assert v.shape == mesh.vertices_mm.shape  # the topology is fixed; only vertices move
+    thread = v[mesh.part == THREAD].reshape(-1, 6, 3).mean(axis=1)  # ring centres along the thread
+    needle_tail = needle_line_mm()[-1] @ rotation_to(np.array(driver.axis)).T + tip
+    assert np.allclose(thread[0], needle_tail, atol=1e-6)
+    assert np.allclose(thread[-1][:2], suture.anchor_mm[:2]) and thread[-1][2] >= THREAD_MM  # on the tissue, not in it
+    assert thread[:, 2].min() >= THREAD_MM  # the whole thread lies over the (flat) tissue
