@@ -125,6 +125,8 @@ class ToolsSpec:
                    "needle and thread: event n_o) | probe | mixed (grasper or probe) | instruments (any of the first "
                    "six, drawn per pass)")
     jaw_hz: Range = _f((0.0, 0.0), 0, 20, "jawed instruments open and close their jaws this often while in view")
+    gauze: float = _f(0.0, 0, 1, "share of grasper passes that carry a gauze swab, lay it over the target a while "
+                      "and lift it off (event g_o)")
     shaft_radius_mm: float = _f(2.5, 0.5, 10)
     pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
     dwell_s: Range = _f((0.0, 0.0), 0, 1000, "tool-tissue interaction: the tip stops beside the target this long "

@@ -8,7 +8,7 @@ Checks, per video and keypoint and frame:
   - rectified rows agree: v_left == v_right (the rig is rectified by the written calibration);
   - Q of the written calibration maps (u_left, v_left, u_left - u_right) to the exact 3D point;
   - events_K.json's i_o spans are the frames whose reasons name a tool hiding the keypoint or its patch,
-    its o_o spans those naming tissue, its n_o spans those naming a needle or thread;
+    its o_o spans those naming tissue, its n_o spans those naming a needle or thread, its g_o spans those naming gauze;
   - every keypoint has an anchor, and in every video some anchor is followed by a clear frame at least the
     EAO window's N_min frames later (else the video adds nothing to the EAO).
 With dense.npz (and tracks.npz), per frame:
@@ -128,7 +128,7 @@ def _verify_video(folder: Path, name: str, interlaced: bool) -> list[str]:
             out.append(f"{name}: keypoint {k}: {len(gt)} GT frames but {len(exact.reasons)} exact rows")
             continue
         hidden[k] = {kind: {f for f, r in enumerate(exact.reasons) if set(r.split("+")) & {f"occluded_{what}", f"hidden_{what}"}}
-                     for kind, what in (("i_o", "tool"), ("o_o", "tissue"), ("n_o", "suture"))}
+                     for kind, what in (("i_o", "tool"), ("o_o", "tissue"), ("n_o", "suture"), ("g_o", "gauze"))}
         for f, g in enumerate(gt):
             (ul, vl), (ur, vr) = exact.uv_left[f], exact.uv_right[f]
             if exact.visible[f] != g.visible or (g.visible and exact.difficult[f] != g.difficult):

@@ -18,12 +18,13 @@ from synthsurg.format.surgt import GTFrame
 
 HEADER = ("frame,visible,difficult,reasons,u_left_px,v_left_px,u_right_px,v_right_px,"
           "x_rect_mm,y_rect_mm,z_rect_mm")
-# why a frame is not visible or difficult: out_of_view, back_facing, occluded_tool, occluded_tissue (the point
-# itself) and occluded_suture (a needle or its thread); motion, hidden_tool, hidden_tissue, hidden_suture (most of
-# its 2.5 mm patch hidden, and by what), highlight, smoke,
+# why a frame is not visible or difficult: out_of_view, back_facing, occluded_tool, occluded_tissue,
+# occluded_suture (a needle or its thread), occluded_gauze (the point itself, and by what); motion, hidden_tool,
+# hidden_tissue, hidden_suture, hidden_gauze (most of its 2.5 mm patch hidden, and by what), highlight, smoke,
 # blood; span (a short gap inside a difficult span)
 REASONS = ("out_of_view", "back_facing", "occluded_tool", "occluded_tissue", "motion", "hidden_tool",
-           "hidden_tissue", "highlight", "smoke", "blood", "span", "occluded_suture", "hidden_suture")
+           "hidden_tissue", "highlight", "smoke", "blood", "span", "occluded_suture", "hidden_suture",
+           "occluded_gauze", "hidden_gauze")
 
 
 @dataclass(frozen=True)

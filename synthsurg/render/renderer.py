@@ -16,7 +16,8 @@ import numpy as np
 from synthsurg.render.mitsuba_env import import_mitsuba
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
-from synthsurg.world.tools import PART_METALLIC, PART_RGB, PART_ROUGHNESS
+from synthsurg.world.texture import gauze_albedo
+from synthsurg.world.tools import GAUZE, PART_METALLIC, PART_RGB, PART_ROUGHNESS
 
 # parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
 TISSUE = "tissue"
@@ -73,7 +74,8 @@ class MitsubaRenderer:
             self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[part.vertices],
                                                    tissue.faces[part.faces] - part.first_vertex, tissue.uv[part.vertices])
         for i, tm in enumerate(world.tool_meshes):
-            uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)])  # its texel in PART_RGB
+            uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)]) if tm.uv is None \
+                else tm.uv  # its part's texel in PART_RGB, or its own texture's coordinates
             self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, uv)
         light = world.spec.light
         scene = {"type": "scene", "integrator": {"type": "direct"},
@@ -96,8 +98,13 @@ class MitsubaRenderer:
             return {"type": "bitmap", "bitmap": mi.Bitmap(img if img.ndim == 3 else img[..., None]), "raw": True,
                     "filter_type": "nearest"}
 
-        for i in range(len(world.tool_meshes)):
+        for i, tm in enumerate(world.tool_meshes):
             m = self._meshes[tool_key(i)]
+            if tm.kind == GAUZE:  # cotton: diffuse, both faces, a woven and blood-soaked texture
+                m.set_bsdf(mi.load_dict({"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {
+                    "type": "bitmap", "bitmap": mi.Bitmap(gauze_albedo()), "raw": False}}}))
+                scene[tool_key(i)] = m
+                continue
             # steel, black insulation and plastic, per part: rough enough that the scope light alone shows the
             # shape, the shaft smooth enough for a specular line along it; darker than tissue, since it comes
             # 3-10x closer to the light

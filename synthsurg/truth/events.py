@@ -4,6 +4,7 @@ from the simulation.
 
 The file itself (events_K.json beside gt_rectified_K.yaml) is synthsurg.format.events. Types, per frame:
   i_o  instrument occlusion: a tool hides the keypoint, or most of the hidden part of its 2.5 mm patch
+  g_o  gauze occlusion: a gauze swab hides the keypoint, or most of the hidden part of its patch
   n_o  needle/suture occlusion: a needle or its thread hides the keypoint, or most of the hidden part of its patch
   o_o  organ occlusion: tissue (a lobe, a fold, the organ's own curvature) hides the keypoint, or most of
        the hidden part of its patch
@@ -17,7 +18,7 @@ The file itself (events_K.json beside gt_rectified_K.yaml) is synthsurg.format.e
 from __future__ import annotations
 
 REASON_TYPES = {"occluded_tool": "i_o", "hidden_tool": "i_o", "occluded_tissue": "o_o", "hidden_tissue": "o_o",
-                "occluded_suture": "n_o", "hidden_suture": "n_o",
+                "occluded_suture": "n_o", "hidden_suture": "n_o", "occluded_gauze": "g_o", "hidden_gauze": "g_o",
                 "out_of_view": "o_f", "motion": "f", "smoke": "s", "highlight": "o", "blood": "o"}
 
 

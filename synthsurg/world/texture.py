@@ -127,6 +127,20 @@ def lobules(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
     return np.clip(1 - (dist / (0.8 * spacing)) ** 2, 0, 1).astype(np.float32)
 
 
+def gauze_albedo(size: int = 256, period_px: int = 8, seed: int = 0) -> np.ndarray:
+    """A gauze swab's sRGB uint8 albedo (tiling once over the swab): white cotton threads crossing every
+    period_px, the open weave between them a little darker, and a soaked region turning it red."""
+    rng = np.random.default_rng(seed)
+    i = np.arange(size)
+    thread = np.abs(((i % period_px) - period_px / 2) / (period_px / 2))  # 1 on a thread, 0 between
+    weave = np.maximum.outer(thread, thread) ** 2
+    white = np.array([0.93, 0.93, 0.90], np.float32)
+    img = white * (0.72 + 0.28 * weave[..., None])
+    soak = np.clip((periodic_noise(rng, size, 2.2, 1) - 0.55) * 5, 0, 1)[..., None]  # blood wicking in
+    img = img * (1 - soak) + np.array([0.55, 0.06, 0.07], np.float32) * (0.8 + 0.2 * weave[..., None]) * soak
+    return np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8)
+
+
 def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     """The maps with the albedo's hue turned by hue_deg and its saturation scaled (domain randomisation)."""
     if hue_deg == 0 and saturation == 1:

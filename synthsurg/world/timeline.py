@@ -21,7 +21,7 @@ from synthsurg.world.rig import StereoRig, make_rig
 from synthsurg.world.organs import grid_height_mm
 from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
-from synthsurg.world.tools import SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
+from synthsurg.world.tools import GAUZE, SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,8 +58,8 @@ class World:
     @property
     def occluders(self) -> tuple[str, ...]:
         """What each tool is as an occluder, by its surface code - 1: `suture` (a needle and its thread, event
-        n_o) or `tool` (an instrument, event i_o)."""
-        return tuple(SUTURE if m.kind == SUTURE else "tool" for m in self.tool_meshes)
+        n_o), `gauze` (a swab, event g_o) or `tool` (an instrument, event i_o)."""
+        return tuple(m.kind if m.kind in (SUTURE, GAUZE) else "tool" for m in self.tool_meshes)
 
     def time_s(self, frame: int) -> float:
         return frame / self.spec.video.fps_hz

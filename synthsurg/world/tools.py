@@ -29,6 +29,8 @@ HAND_INSTRUMENTS = ("grasper", "maryland", "hook", "suction", "clip_applier", "n
 KINDS = HAND_INSTRUMENTS + ("probe",)
 JAW_MM = {"grasper": 11.0, "maryland": 10.0, "clip_applier": 7.0, "needle_driver": 8.0}  # jaw length (hinge to tip)
 SUTURE = "suture"  # the needle a needle driver holds and its thread: an occluder of its own (event n_o)
+GAUZE = "gauze"  # a gauze swab a grasper lays on the tissue and lifts off: an occluder of its own (event g_o)
+GAUZE_MM, GAUZE_GRID, GAUZE_LIFT_MM = 24.0, 21, 0.3  # its side, vertices per side, and how far over the tissue
 NEEDLE_RADIUS_MM, NEEDLE_WIRE_MM, THREAD_MM = 6.0, 0.35, 0.2  # the needle's curve and wire, the thread's radius
 THREAD_RINGS, THREAD_SECTORS, NEEDLE_RINGS = 64, 6, 24
 CLEVIS_MM = 5.0  # the steel joint between the jaws' hinge and the shaft
@@ -42,6 +44,7 @@ class ToolMesh:
     faces: np.ndarray
     part: np.ndarray  # (N,) int: which part (SHAFT, JAW, PROBE, CLIP) each vertex belongs to (parts share no vertex)
     jaw: np.ndarray | None = None  # (N,) +1 / -1: the vertex turns with the upper / lower jaw about the hinge, 0: not
+    uv: np.ndarray | None = None  # (N, 2) texture coordinates of a textured tool (the gauze's weave); None: per part
 
     @property
     def hinge_mm(self) -> float:
@@ -123,6 +126,8 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
         return ToolMesh(kind, v, f, part)
     if kind == SUTURE:
         return suture_mesh()
+    if kind == GAUZE:
+        return gauze_mesh()
     if kind not in JAW_MM:
         raise ValueError(f"unknown instrument kind {kind!r}")
     length = JAW_MM[kind]
@@ -189,6 +194,35 @@ def suture_mesh() -> ToolMesh:
     f = np.concatenate([_tube_faces(NEEDLE_RINGS, THREAD_SECTORS), _tube_faces(THREAD_RINGS, THREAD_SECTORS, len(needle))])
     part = np.concatenate([np.full(len(needle), JAW), np.full(len(thread), THREAD)])
     return ToolMesh(SUTURE, v, f, part)
+
+
+def gauze_mesh() -> ToolMesh:
+    """A square swab of GAUZE_MM, a grid of GAUZE_GRID x GAUZE_GRID vertices, flat at rest (the pinch at its
+    middle at the origin); its uv spans the weave texture once. Both faces are rendered (a thin sheet)."""
+    from synthsurg.world.tissue import grid_faces
+
+    a = np.linspace(0, 1, GAUZE_GRID)
+    u, v = np.meshgrid(a, a)
+    rest = np.stack([(u.ravel() - 0.5) * GAUZE_MM, (v.ravel() - 0.5) * GAUZE_MM, np.zeros(u.size)], 1)
+    return ToolMesh(GAUZE, rest, grid_faces(GAUZE_GRID), np.full(len(rest), THREAD), None,
+                    np.column_stack([u.ravel(), v.ravel()]))
+
+
+def gauze_vertices(mesh: ToolMesh, pinch_mm: np.ndarray, heading_rad: float, surface_z) -> np.ndarray:
+    """The swab pinched at its middle at pinch_mm: the cloth within the pinch's height over the tissue hangs
+    below it (flaring a little), the rest lies on the tissue around it, GAUZE_LIFT_MM over it; laid flat
+    once the pinch is down. Continuous where the hanging part meets the tissue."""
+    c, s_ = np.cos(heading_rad), np.sin(heading_rad)
+    q = mesh.vertices_mm[:, :2] @ np.array([[c, s_], [-s_, c]])  # the flat sheet's offsets, turned to the heading
+    r = np.linalg.norm(q, axis=1)
+    unit = q / np.maximum(r, 1e-9)[:, None]
+    h = max(float(pinch_mm[2] - surface_z(pinch_mm[0], pinch_mm[1])) - GAUZE_LIFT_MM, 0.0)
+    hanging = r <= h
+    out_r = np.where(hanging, 0.25 * r, 0.25 * h + (r - h))
+    xy = pinch_mm[:2] + unit * out_r[:, None]
+    on_tissue = np.array([surface_z(x, y) for x, y in xy]) + GAUZE_LIFT_MM
+    z = np.where(hanging, np.maximum(pinch_mm[2] - r, on_tissue), on_tissue)
+    return np.column_stack([xy, z])
 
 
 def thread_line_mm(tail_mm: np.ndarray, anchor_mm: np.ndarray, sag: float) -> np.ndarray:
@@ -274,6 +308,10 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
         jaw_hz = uniform(rng, spec.jaw_hz) if kind in JAW_MM and kind != "needle_driver" else 0.0
         passes.append(ToolPass(kind, float(start), float(dur), tuple(map(float, entry)), tuple(map(float, exit_)),
                                tuple(map(float, axis)), float(touch), float(dwell), float(jaw_hz)))
+        if kind == "grasper" and spec.gauze and rng.random() < spec.gauze:  # it carries a swab: lays it, lifts it
+            passes[-1] = dataclasses.replace(passes[-1], touch_mm=0.05, dwell_s=max(passes[-1].dwell_s, 0.4 * dur),
+                                             jaw_hz=0.0)  # down to the tissue mid-pass, holding it there
+            passes.append(dataclasses.replace(passes[-1], kind=GAUZE))
         if kind == "needle_driver":  # its needle and thread, entering the tissue beside the target
             passes.append(dataclasses.replace(passes[-1], kind=SUTURE, touch_mm=0.0,
                                               anchor_mm=tuple(map(float, over - 8.0 * d))))
@@ -299,6 +337,8 @@ def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable[
     rot = rotation_to(np.array(tp.axis))
     if mesh.kind == SUTURE:
         return suture_vertices(tip, rot, tp, surface_z), tip
+    if mesh.kind == GAUZE:  # pinched at the grasper's jaws, turned with its shaft
+        return gauze_vertices(mesh, tip, float(np.arctan2(tp.axis[1], tp.axis[0])), surface_z), tip
     return mesh.opened(tp.jaw_deg(t_s)) @ rot.T + tip, tip
 
 

@@ -223,25 +223,32 @@ def test_blood_pool_renders_where_the_blood_map_puts_it():
         assert (bloody[view][changed][:, 1:] < clean[view][changed][:, 1:]).all(axis=1).mean() > 0.9  # red: less G, B
 
 
-def test_a_thread_over_the_keypoint_occludes_it_as_a_suture():
-    """A needle driver's thread lying over the tissue: the tissue point right behind a thread point (Mitsuba's
-    own rays: first the thread, then the tissue) is occluded, and the reason names the suture (event n_o)."""
+@pytest.mark.parametrize("kind", ["suture", "gauze"])
+def test_a_thread_or_swab_over_the_keypoint_occludes_it_as_what_it_is(kind):
+    """A needle driver's thread lying over the tissue, or a swab laid on it: the tissue point right behind one
+    of its points (Mitsuba's own rays: first it, then the tissue) is occluded, and the reason names it
+    (occluded_suture, event n_o; occluded_gauze, event g_o)."""
     from synthsurg.world.tools import SUTURE, THREAD, tool_mesh
 
-    spec = tiny_spec(tools={"kind": "needle_driver", "passes_per_min": 60, "pass_s": [0.9, 0.9], "height_mm": [2, 2],
+    tools = {"kind": "needle_driver"} if kind == SUTURE else {"kind": "grasper", "gauze": 1.0, "dwell_s": [0.4, 0.4]}
+    spec = tiny_spec(tools={**tools, "passes_per_min": 60, "pass_s": [0.9, 0.9], "height_mm": [2, 2],
                             "offset_mm": [0, 0], "touch_fraction": 0.0},
                      video={"n_frames": 24}, camera={"path": "static"}, motion={"rigid": True})
     world, views, rect, renderer = setup(spec, seed=2)
-    assert world.occluders[1] == SUTURE
+    assert world.occluders[1] == kind
     tp = world.passes[1]
     frame = int(round((tp.start_s + 0.5 * tp.duration_s) * spec.video.fps_hz))
     state = world.state(frame)
     renderer.update(state)
-    part = tool_mesh(SUTURE, spec.tools.shaft_radius_mm).part
-    rings = state.tools_mm[1][part == THREAD].reshape(-1, 6, 3).mean(axis=1)
+    if kind == SUTURE:
+        part = tool_mesh(SUTURE, spec.tools.shaft_radius_mm).part
+        rings = state.tools_mm[1][part == THREAD].reshape(-1, 6, 3).mean(axis=1)
+        samples = rings[len(rings) // 4:-len(rings) // 4:4]  # thread points away from its ends
+    else:
+        samples = state.tools_mm[1][::37]  # swab vertices all over it
     eye = state.world_from_left[:3, 3]
     found = 0
-    for p in rings[len(rings) // 4:-len(rings) // 4:4]:  # thread points away from its ends
+    for p in samples:
         d = (p - eye) / np.linalg.norm(p - eye)
         t, what, _, _ = renderer.surface_hits(eye[None], d[None])
         if what[0] != 2:
@@ -257,6 +264,6 @@ def test_a_thread_over_the_keypoint_occludes_it_as_a_suture():
         point = [MaterialPoint(int(face[0]), (1 - uv[0, 0] - uv[0, 1], uv[0, 0], uv[0, 1]))]
         kf = label_frame(state, point, world.tissue.faces, rect, world.rig.width_px, world.rig.height_px, TruthSpec(),
                          renderer.first_hits, None, world.occluders)[0]
-        assert not kf.visible and "occluded_suture" in kf.reasons.split("+"), kf.reasons
+        assert not kf.visible and f"occluded_{kind}" in kf.reasons.split("+"), kf.reasons
         found += 1
     assert found >= 3

@@ -52,6 +52,8 @@ def test_occlusion_reasons_name_what_occludes_and_map_to_event_types():
         return label_frame(state, point, world.tissue.faces, rect, rig.width_px, rig.height_px, TruthSpec(),
                            blocked_by(code), None, occluders)[0].reasons
 
+    assert reasons(3, ("tool", "suture", "gauze")) == "occluded_gauze"
+    assert frame_types("hidden_gauze", False) == {"g_o"}
     assert reasons(0, ("tool", "suture")) == "occluded_tissue"
     assert reasons(1, ("tool", "suture")) == "occluded_tool"
     assert reasons(2, ("tool", "suture")) == "occluded_suture"

@@ -221,3 +221,27 @@ def test_a_needle_driver_pass_brings_its_needle_and_thread():
     assert np.allclose(thread[0], needle_tail, atol=1e-6)
     assert np.allclose(thread[-1][:2], suture.anchor_mm[:2]) and thread[-1][2] >= THREAD_MM  # on the tissue, not in it
     assert thread[:, 2].min() >= THREAD_MM  # the whole thread lies over the (flat) tissue
+
+
+def test_a_gauze_swab_hangs_from_the_pinch_and_lies_flat_once_laid():
+    from synthsurg.spec import ToolsSpec
+    from synthsurg.world.tools import GAUZE, GAUZE_LIFT_MM, GAUZE_MM, gauze_vertices, sample_passes, tool_mesh
+
+    mesh = tool_mesh(GAUZE, 2.5)
+
+    def flat(x, y):
+        return 0.0
+
+    laid = gauze_vertices(mesh, np.array([5.0, -3.0, GAUZE_LIFT_MM]), 0.0, flat)
+    assert np.allclose(laid[:, 2], GAUZE_LIFT_MM) and np.allclose(laid[:, :2], mesh.vertices_mm[:, :2] + [5.0, -3.0])
+    turned = gauze_vertices(mesh, np.array([0.0, 0.0, GAUZE_LIFT_MM]), np.pi / 2, flat)
+    assert np.allclose(np.sort(np.ptp(turned[:, :2], axis=0)), [GAUZE_MM, GAUZE_MM])  # a quarter turn: the same square
+    h = 6.0  # pinched 6 mm over the tissue: the cloth within 6 mm of the pinch hangs below it, the rest lies flat
+    hung = gauze_vertices(mesh, np.array([0.0, 0.0, h + GAUZE_LIFT_MM]), 0.0, flat)
+    r = np.linalg.norm(mesh.vertices_mm[:, :2], axis=1)
+    assert np.allclose(hung[r > h, 2], GAUZE_LIFT_MM)
+    assert np.allclose(hung[r <= h, 2], h + GAUZE_LIFT_MM - r[r <= h])  # straight down from the pinch
+    assert np.allclose(np.linalg.norm(hung[:, :2], axis=1), np.where(r <= h, 0.25 * r, 0.25 * h + r - h))
+    passes = sample_passes(ToolsSpec(kind="grasper", gauze=1.0, passes_per_min=(6.0, 6.0), touch_fraction=0.0), 10.0,
+                           np.zeros(3), 60.0, np.random.default_rng(0))
+    assert [p.kind for p in passes] == ["grasper", GAUZE] and passes[0].touch_mm > 0  # it goes down to lay the swab
