@@ -194,14 +194,16 @@ def test_tool_covering_the_keypoint_pixel_means_not_visible():
     assert covered_seen >= 2 and clear_seen >= 2  # the pass really covered and uncovered the point
 
 
-def test_blood_pool_renders_where_the_blood_map_puts_it():
+@pytest.mark.parametrize("organs", [{}, {"solid": 1, "spread_mm": 0.0}])
+def test_blood_pool_renders_where_the_blood_map_puts_it(organs):
     """A pool off the target in x and y (a flipped or shifted map would move it) darkens the pixels around
-    its centre's projection, and only there; an exactly rectified rig renders two distinct views."""
+    its centre's projection, and only there; an exactly rectified rig renders two distinct views. With a
+    solid organ under the target, the pool lies on the organ (the blood map is shared by every part)."""
     import dataclasses
 
     from synthsurg.world.blood import Bleed, BloodMap
 
-    spec = tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, rig={"rectified": True})
+    spec = tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, rig={"rectified": True}, organs=organs)
     world, views, rect, _ = setup(spec)
     x, y = world.target_mm[:2] + np.array([6.0, 4.0])
     pool = Bleed(float(x), float(y), -1.0, 1e6, 2.0, 1.0, (1.0, 0.0), 1e9)  # grown to 2 mm at once
@@ -220,7 +222,12 @@ def test_blood_pool_renders_where_the_blood_map_puts_it():
         want = ideal_pixel(rect, view, r_rect.T, (uv_l if view == 0 else uv_r)[0], views[view].k_render)
         assert len(rows) > 10 and np.hypot(cols.mean() - want[0], rows.mean() - want[1]) < 1.0
         assert np.hypot(cols - want[0], rows - want[1]).max() < 8  # a 4 mm pool at this scale: a few pixels
-        assert (bloody[view][changed][:, 1:] < clean[view][changed][:, 1:]).all(axis=1).mean() > 0.9  # red: less G, B
+        gb_bloody, gb_clean = bloody[view][changed][:, 1:], clean[view][changed][:, 1:]
+        if not organs:
+            assert (gb_bloody < gb_clean).all(axis=1).mean() > 0.9  # red: less G, B
+        else:  # over the dark-red organ, fresh blood (brighter red, less green and blue than it) is redder
+            r_bloody, r_clean = bloody[view][changed][:, 0].mean(), clean[view][changed][:, 0].mean()
+            assert np.all(r_bloody / gb_bloody.mean(axis=0) > 2 * r_clean / gb_clean.mean(axis=0))
 
 
 @pytest.mark.parametrize("kind", ["suture", "gauze"])
