@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synthsurg.format.surgt import GTFrame, read_config
+from synthsurg.format.surgt import GTFrame, read_calibration, read_config, read_info
 from synthsurg.surgt.protocol import load_video
 from synthsurg.format.rectify import Rectifier
 from synthsurg.format.video import read_frames, split_stereo
@@ -27,18 +27,23 @@ class StereoSample:
     folder: Path | None = None  # the video folder it came from
 
 
-def iter_video(path: Path, rectify: bool = True, start: int = 0) -> Iterator[StereoSample]:
+def iter_video(path: Path, rectify: bool = True, start: int = 0, with_gt: bool = True) -> Iterator[StereoSample]:
     """Every frame of one video folder from `start` on (decoding from the first frame: H.264 seeks
-    are not exact)."""
-    data = load_video(path)
-    info = data.info
-    rect = Rectifier.from_calibration(data.calib, info.width_px, info.height_px) if rectify else None
-    for f, frame in enumerate(read_frames(data.video_path)):
+    are not exact). with_gt=False reads only info.yaml, calibration.yaml and the video (no ground-truth
+    file need exist; each sample's gt is empty), for unsupervised training."""
+    if with_gt:
+        data = load_video(path)
+        info, calib, video_path, gt = data.info, data.calib, data.video_path, data.gt
+    else:
+        info = read_info(Path(path) / "info.yaml")
+        calib, video_path, gt = read_calibration(Path(path) / "calibration.yaml"), Path(path) / info.name_video, ()
+    rect = Rectifier.from_calibration(calib, info.width_px, info.height_px) if rectify else None
+    for f, frame in enumerate(read_frames(video_path)):
         if f < start:
             continue
         views = split_stereo(frame, info.video_stack, info.width_px, info.height_px)
         left, right = rect(*views) if rect else (views[0].copy(), views[1].copy())
-        yield StereoSample(f, left, right, tuple(g[f] for g in data.gt), Path(path))
+        yield StereoSample(f, left, right, tuple(g[f] for g in gt), Path(path))
 
 
 def iter_clips(path: Path, length: int, stride: int = 1, rectify: bool = True) -> Iterator[list[StereoSample]]:

@@ -1,0 +1,1 @@
+"""Worked examples built on synthsurg (not part of the installed package; run from the repository root)."""

@@ -1,0 +1,1 @@
+"""Unsupervised deep tracking (UDT-style) pretrained on synthsurg video: see README.md."""
