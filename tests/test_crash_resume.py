@@ -163,11 +163,13 @@ def assert_equals_uninterrupted(out: Path, reference: Path) -> None:
         assert {p.name for p in a.iterdir()} == VIDEO_FILES
         for name in TRUTH:
             assert (a / name).read_bytes() == (b / name).read_bytes(), f"{video}/{name}"
-        # the images: drjit's CPU threads may flip a rare pixel by one level (see test_same_seed_same_bytes)
+        # the images: drjit's CPU threads may change a rare sample (see test_same_seed_same_bytes) and H.264
+        # spreads it over the following frames: measured 2026-12-17, one pixel of frame 3 off by 0.017 (linear)
+        # in a 6-frame 160x128 video gave 95.9 % equal values and a mean |difference| of 0.13 levels
         va, vb = (np.stack(list(read_frames(f / "video.mp4"))).astype(np.int16) for f in (a, b))
         assert va.shape == vb.shape
         equal, mean = (va == vb).mean(), np.abs(va - vb).mean()
-        assert equal > 0.98 and mean < 0.1, f"{video}: {equal:.4%} of values equal, mean |difference| {mean:.4f}"
+        assert equal > 0.9 and mean < 0.5, f"{video}: {equal:.4%} of values equal, mean |difference| {mean:.4f}"
 
 
 # (kill point, the name it matches, before/after the real call, at the Nth match, what is final at the kill)
