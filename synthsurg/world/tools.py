@@ -77,7 +77,7 @@ def _jaw(length_mm: float, width_mm: float, thick_mm: float, curve_mm: float, si
     the `side` of the y = 0 plane, bent sideways (x) by curve_mm at the tip (Maryland)."""
     import trimesh
 
-    jaw = trimesh.creation.box(extents=[width_mm, thick_mm, length_mm], transform=None)
+    jaw = trimesh.creation.box(extents=[width_mm, thick_mm, length_mm])
     jaw = jaw.subdivide().subdivide()
     v = np.asarray(jaw.vertices, np.float64).copy()
     v[:, 2] += length_mm / 2
@@ -91,7 +91,7 @@ def _jaw(length_mm: float, width_mm: float, thick_mm: float, curve_mm: float, si
 
 def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
     """An instrument's mesh in its local frame, by kind: a Cadiere grasper (long, broad jaws), a Maryland
-    dissector (curved, slender jaws), a hook cautery (an L-shaped wire out of an insulated tip), a
+    dissector (curved, slender jaws), a hook cautery (an L-shaped wire out of an insulated shaft), a
     suction-irrigation cannula (a steel tube), a clip applier (short jaws holding a titanium clip) or an
     ultrasound probe (a rounded block)."""
     import trimesh
@@ -114,7 +114,7 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
         tip = v[:, 2] < 1e-6
         v[tip, 2] = 0.5 * r * (1 + v[tip, 0] / (0.8 * r))  # the bevel
         return ToolMesh(kind, v, f, part)
-    if kind == "hook":  # an L-shaped steel wire out of a white-tipped insulated shaft
+    if kind == "hook":  # an L-shaped steel wire out of a slimmer insulated shaft
         wire = trimesh.creation.cylinder(radius=0.35, height=9.0, sections=12)
         wire.apply_translation([0, 0, 4.5 + 0.35])
         foot = trimesh.creation.cylinder(radius=0.35, height=3.5, sections=12)
@@ -142,7 +142,7 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
     meshes += [clevis, shaft]
     kinds += [JAW, SHAFT]
     jaw_side += [0, 0]
-    if kind == "clip_applier":  # a V-shaped titanium clip held between the jaws' tips
+    if kind == "clip_applier":  # a titanium clip (a thin plate) held between the jaws' tips
         clip = trimesh.creation.box(extents=[0.9 * width, 0.5, 4.0])
         clip.apply_translation([0, 0, 2.5])
         meshes.append(clip)
