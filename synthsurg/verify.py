@@ -168,26 +168,28 @@ def _bilinear(a: np.ndarray, pts: np.ndarray) -> np.ndarray:
                     borderValue=(np.nan,) * 4).reshape(len(pts), *a.shape[2:])
 
 
-def _surface_around(shape: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """The surface code (0 tissue, i + 1 tool i) that all four pixels around each point (interpolation's
-    support) show; -2 where they differ or fall outside the view."""
-    h, w = shape.shape
+def _four_around(a: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The four pixels of `a` around each point (interpolation's support), (n, 4), and whether they all
+    lie inside the view."""
+    h, w = a.shape
     j, i = np.floor(pts[:, 0]).astype(int), np.floor(pts[:, 1]).astype(int)
-    ok = (j >= 0) & (i >= 0) & (j + 1 < w) & (i + 1 < h)
+    inside = (j >= 0) & (i >= 0) & (j + 1 < w) & (i + 1 < h)
     j, i = np.clip(j, 0, w - 2), np.clip(i, 0, h - 2)
-    s = shape.astype(np.int16)
-    same = ok & (s[i, j] == s[i, j + 1]) & (s[i, j] == s[i + 1, j]) & (s[i, j] == s[i + 1, j + 1])
-    return np.where(same, s[i, j], -2)
+    return np.stack([a[i, j], a[i, j + 1], a[i + 1, j], a[i + 1, j + 1]], 1), inside
+
+
+def _surface_around(shape: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """The surface code (0 tissue, i + 1 tool i) that all four pixels around each point show; -2 where they
+    differ or fall outside the view."""
+    four, inside = _four_around(shape.astype(np.int16), pts)
+    return np.where(inside & np.all(four == four[:, :1], axis=1), four[:, 0], -2)
 
 
 def _smooth_around(depth: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Whether the four pixels around each point lie on one smooth piece of surface (their depths within
     EDGE_SPREAD of each other, relative): across a depth edge of one surface (an organ over the bed, a jaw
     over its shaft) interpolating depth or flow between pixel centres means nothing."""
-    h, w = depth.shape
-    j = np.clip(np.floor(pts[:, 0]).astype(int), 0, w - 2)
-    i = np.clip(np.floor(pts[:, 1]).astype(int), 0, h - 2)
-    four = np.stack([depth[i, j], depth[i, j + 1], depth[i + 1, j], depth[i + 1, j + 1]], 1).astype(np.float64)
+    four = _four_around(depth, pts)[0].astype(np.float64)
     with np.errstate(invalid="ignore"):
         return (four.max(1) - four.min(1)) <= EDGE_SPREAD * four.mean(1)
 

@@ -166,10 +166,9 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
     img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
     # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
     wet = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.wet)) * 5 + blood, 0, 1)
-    relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
     if palette.patchy:  # drawn after the rest, so palettes without it are what they were
         v = v * np.clip((periodic_noise(rng, size, 2.0, 2) - palette.patchy) * 4 + 1, 0, 1)
-        relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
+    relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
     img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
     if palette.lobular:
         cells = lobules(rng, size, int(0.0008 * size * size))

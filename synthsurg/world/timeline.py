@@ -64,9 +64,11 @@ class World:
     def time_s(self, frame: int) -> float:
         return frame / self.spec.video.fps_hz
 
-    def surface_z(self, x: float, y: float) -> float:
-        """Rest height of the topmost tissue at (x, y), bilinear on the bed's grid."""
-        return float(grid_height_mm(self.tissue.envelope_mm, self.spec.tissue.size_mm, x, y))
+    def surface_z(self, x, y):
+        """Rest height of the topmost tissue at (x, y), bilinear on the bed's grid: a float, or an array for
+        arrays of points."""
+        z = grid_height_mm(self.tissue.envelope_mm, self.spec.tissue.size_mm, x, y)
+        return float(z) if np.ndim(z) == 0 else z
 
     def pose_at(self, frame: int, offset_frames: float) -> np.ndarray:
         """World-from-left pose between frames (for sub-frame motion blur): linear in position,

@@ -220,7 +220,7 @@ def gauze_vertices(mesh: ToolMesh, pinch_mm: np.ndarray, heading_rad: float, sur
     hanging = r <= h
     out_r = np.where(hanging, 0.25 * r, 0.25 * h + (r - h))
     xy = pinch_mm[:2] + unit * out_r[:, None]
-    on_tissue = np.array([surface_z(x, y) for x, y in xy]) + GAUZE_LIFT_MM
+    on_tissue = surface_z(xy[:, 0], xy[:, 1]) + GAUZE_LIFT_MM  # surface_z takes arrays of points
     z = np.where(hanging, np.maximum(pinch_mm[2] - r, on_tissue), on_tissue)
     return np.column_stack([xy, z])
 
@@ -328,7 +328,7 @@ def rotation_to(axis: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(z, x), z], 1)
 
 
-def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable[[float, float], float]
+def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable
                   ) -> tuple[np.ndarray, np.ndarray]:
     """World vertices of a tool at time t, and its tip (parked far away when not in its pass)."""
     if not tp.active(t_s):
@@ -349,7 +349,7 @@ def suture_vertices(tip_mm: np.ndarray, rot: np.ndarray, tp: ToolPass, surface_z
     ax, ay, _ = tp.anchor_mm
     anchor = np.array([ax, ay, surface_z(ax, ay)])
     line = thread_line_mm(needle[-1], anchor, 0.25)
-    under = np.array([surface_z(x, y) for x, y in line[:, :2]]) + THREAD_MM + 0.3
+    under = surface_z(line[:, 0], line[:, 1]) + THREAD_MM + 0.3
     line[:, 2] = np.maximum(line[:, 2], under)  # lies on the tissue rather than through it
     return np.concatenate([tube_vertices(needle, NEEDLE_WIRE_MM, THREAD_SECTORS),
                            tube_vertices(line, THREAD_MM, THREAD_SECTORS)])
