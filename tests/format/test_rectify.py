@@ -10,7 +10,7 @@ from synthsurg.format.surgt import Calibration, read_calibration
 from synthsurg.format.rectify import Rectifier, rectify_points, stereo_rectify
 from synthsurg.format.video import read_frames, split_stereo
 
-REAL = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "real_stereo_clip"
+REAL = Path(__file__).resolve().parent / "real_clip"
 
 
 def test_real_clip_rectifies_with_opencv_of_this_machine():

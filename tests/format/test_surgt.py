@@ -13,7 +13,7 @@ from synthsurg.format.surgt import (
 )
 from synthsurg.surgt.toy import rectified_calibration
 
-REAL = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "real_stereo_clip"
+REAL = Path(__file__).resolve().parent / "real_clip"
 
 
 def test_gt_round_trip_and_plain_yaml(tmp_path):
