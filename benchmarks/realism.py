@@ -79,7 +79,8 @@ def case_names(dataset: Path) -> dict[str, str]:
 
 
 def dataset_left_views(dataset: Path, frames: list[int], n_videos: int | None, subset: str | None):
-    """[(label, (subset, case), {frame: left BGR view})] per video of the dataset, in config order, the first n_videos."""
+    """[(label, group, {frame: left BGR view})] per video of the dataset, in config order, the first n_videos;
+    group: the video's preset name, or (subset, case) where the dataset names none (the contact sheet's rows)."""
     cfg = dataset / "config.yaml" if dataset.is_dir() else dataset
     if not cfg.is_file():
         raise InputError(f"{cfg}: dataset not found (give a dataset folder or its config.yaml)")
@@ -96,7 +97,7 @@ def dataset_left_views(dataset: Path, frames: list[int], n_videos: int | None, s
         if not views:
             raise InputError(f"{v.path}: none of frames {frames} in the video")
         label = f"{sub}/{v.case}/{v.video}" + (f" {names[v.case]}" if names.get(v.case) else "")
-        out.append((label, (sub, v.case), views))
+        out.append((label, names.get(v.case) or (sub, v.case), views))
     return out
 
 
@@ -207,9 +208,9 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.sheet:
         picks = np.linspace(0, len(real_views) - 1, min(len(frames), len(real_views))).round().astype(int)
-        first = {}  # one row per case: its first video
-        for label, case, views in videos:
-            first.setdefault(case, (label, sorted(views.items())))
+        first = {}  # one row per preset (per case where the dataset names none): its first video
+        for label, group, views in videos:
+            first.setdefault(group, (label, sorted(views.items())))
         sheet_rows = list(first.values())
         sheet_rows.append(("real", [(int(i), real_views[i]) for i in picks]))
         h = write_sheet(args.sheet, sheet_rows, args.tile_height)

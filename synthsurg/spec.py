@@ -148,6 +148,11 @@ class BloodSpec:
     max_radius_mm: Range = _f((2.0, 6.0), 0.1, 100, "half-width a pool grows to (across its flow)")
     stretch: Range = _f((1.0, 2.5), 1, 10, "length over width of a pool, which runs downhill")
     hold_s: Range = _f((2.0, 6.0), 0, 1000, "how long a grown pool stays before it is suctioned away")
+    streams_per_min: Range = _f((0.0, 0.0), 0, 600, "streams starting per minute: blood running downhill from a "
+                                "source near the target, over the organs' flanks (mean of the range)")
+    stream_width_mm: Range = _f((1.0, 2.5), 0.05, 20, "width of a stream")
+    stream_length_mm: Range = _f((8.0, 30.0), 0.5, 500, "how far a stream runs downhill (less where the surface levels out)")
+    stream_speed_mm_s: Range = _f((3.0, 12.0), 0.01, 1000, "how fast a stream's front runs")
     texel_mm: float = _f(0.25, 0.01, 10, "resolution of the blood map over the tissue patch")
 
 

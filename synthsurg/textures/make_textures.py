@@ -1,6 +1,5 @@
 """Writes the committed texture library: synthsurg/textures/NAME_{albedo,roughness,bump}.png, tiling;
-1024 px for the textures of the 1280x1024 presets (abdomen, kidney: sharp at that resolution), 512 px for
-the others.
+1024 px for the beds and the large organs (sharp capillaries at 1280x1024), 512 px for fat and fascia.
 
     python -m synthsurg.textures.make_textures [--out synthsurg/textures]
 
@@ -18,7 +17,7 @@ import numpy as np
 
 from synthsurg.world.texture import PALETTES, TEXTURES_DIR, save_maps, tissue_maps
 
-SIZE_PX = {"abdomen": 1024, "kidney": 1024, "heart": 512, "liver": 1024, "bowel": 512, "fat": 512, "fascia": 512, "peritoneum": 1024}
+SIZE_PX = {"abdomen": 1024, "kidney": 1024, "heart": 1024, "liver": 1024, "bowel": 1024, "fat": 512, "fascia": 512, "peritoneum": 1024}
 
 
 def library_maps(name: str):

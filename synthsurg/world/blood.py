@@ -1,5 +1,5 @@
 """Bleeding: pools of blood that well up on the tissue near the target, spread downhill, and are
-suctioned away.
+suctioned away, and streams that run down the organs' flanks from a source.
 
 A pool lives on the tissue's rest surface (x, y mm), so it deforms with the tissue; the renderer shows
 its coverage, a map over the patch, as a glossy red film, and the ground truth marks a keypoint
@@ -18,6 +18,7 @@ from synthsurg.spec import BloodSpec
 EDGE_MM = 0.4  # width of a pool's soft edge
 SUCTION_S = 1.0  # a suctioned pool shrinks away over this long
 WOBBLE = 0.25  # irregularity of a pool's outline, as a share of its radius
+STREAM_GROW_S = 0.3  # a stream widens to its full width this long after its front has passed
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,45 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
         grown_s = np.pi * stretch * radius ** 2 / rate
         out.append(Bleed(x, y, float(start), rate, radius, stretch, (float(down[0]), float(down[1])),
                          float(start + grown_s + uniform(rng, spec.hold_s))))
+    if spec.streams_per_min[1] > 0:  # drawn after the pools, so videos without streams are what they were
+        for _ in range(int(rng.poisson(np.mean(spec.streams_per_min) * duration_s / 60))):
+            r, a = uniform(rng, spec.offset_mm), rng.uniform(0, 2 * np.pi)
+            source = (float(target_mm[0] + r * np.cos(a)), float(target_mm[1] + r * np.sin(a)))
+            out += stream(source, float(rng.uniform(0, duration_s)), uniform(rng, spec.stream_width_mm),
+                          uniform(rng, spec.stream_length_mm), uniform(rng, spec.stream_speed_mm_s),
+                          uniform(rng, spec.hold_s), surface_z)
     return tuple(out)
+
+
+def downhill_course(source: tuple[float, float], length_mm: float, step_mm: float, surface_z) -> np.ndarray:
+    """(K, 2) rest-surface points from the source, step_mm apart, each a step down the steepest slope of
+    surface_z(x, y) from the last; it stops after length_mm or where the surface is level."""
+    pts = [np.asarray(source, np.float64)]
+    d = 0.5 * step_mm
+    for _ in range(int(length_mm / step_mm)):
+        x, y = pts[-1]
+        z = surface_z(np.array([x + d, x - d, x, x]), np.array([y, y, y + d, y - d]))
+        slope = np.array([z[0] - z[1], z[2] - z[3]]) / (2 * d)
+        norm = float(np.hypot(*slope))
+        if norm < 1e-3:
+            break
+        pts.append(pts[-1] - step_mm * slope / norm)
+    return np.array(pts)
+
+
+def stream(source: tuple[float, float], start_s: float, width_mm: float, length_mm: float, speed_mm_s: float,
+           hold_s: float, surface_z) -> list[Bleed]:
+    """A stream as a chain of small round pools along its downhill course, a third of its width apart:
+    each wells up when the front (speed_mm_s from start_s) reaches it, over STREAM_GROW_S, to half the
+    width; the whole stream is suctioned hold_s after its front stops."""
+    step = width_mm / 3
+    course = downhill_course(source, length_mm, step, surface_z)
+    arrive = start_s + step * np.arange(len(course)) / speed_mm_s
+    r = width_mm / 2
+    end = float(arrive[-1] + STREAM_GROW_S + hold_s)
+    # round pools (stretch 1): their downhill direction plays no part
+    return [Bleed(float(p[0]), float(p[1]), float(t), np.pi * r ** 2 / STREAM_GROW_S, r, 1.0, (1.0, 0.0), end)
+            for p, t in zip(course, arrive)]
 
 
 def coverage(x_mm: np.ndarray, y_mm: np.ndarray, t_s: float, bleeds: tuple[Bleed, ...],

@@ -36,27 +36,33 @@ class Palette:
     patchy: float = 0.0  # 0: vessels everywhere; towards 1: they thin out over large patches of the organ
     lobular: float = 0.0  # fat lobules (bright, rounded) separated by darker septa, over the whole texture
     even: bool = False  # less mottled than mucosa (fat, fascia)
+    grain: float = 1.0  # amount of the mm-scale colour grain (0: smooth serosa)
+    violet: float = 0.0  # share of the surface under violet-grey patches (thin serosa over dark tissue)
+    sharp: float = 0.0  # towards 1: capillaries up to 1.4x wider with crisp edges (less blur), as on real serosa
 
 
-PALETTES = {  # after the real clip: pale serosa under dense red capillaries, cream fat, purple-red organs
+PALETTES = {  # after the real clip: smooth pale serosa under sharp red capillaries, violet-grey patches, cream fat
     "abdomen": Palette((0.86, 0.60, 0.63), (0.70, 0.10, 0.14), (0.93, 0.86, 0.72), 0.2, 0.2, 8, 0.6),
-    "kidney": Palette((0.72, 0.42, 0.50), (0.55, 0.08, 0.12), (0.92, 0.82, 0.58), 0.25, 0.2, 8, 0.7),
-    "heart": Palette((0.76, 0.38, 0.38), (0.55, 0.09, 0.13), (0.94, 0.84, 0.56), 0.3, 0.15, 7, 0.8),
+    # kidney capsule and epicardium: smooth, a few large vessels over a sharp capillary net
+    "kidney": Palette((0.74, 0.46, 0.56), (0.45, 0.03, 0.12), (0.94, 0.86, 0.72), 0.2, 0.2, 8, 0.7, capillaries=12,
+                      grain=0.3, violet=0.3, sharp=0.8),
+    "heart": Palette((0.78, 0.42, 0.52), (0.45, 0.04, 0.13), (0.95, 0.88, 0.76), 0.3, 0.15, 7, 0.8, capillaries=12,
+                     grain=0.35, violet=0.3, sharp=0.8),
     # the solid organ: smooth, glossy, sparse large vessels whose density varies over the organ
-    "liver": Palette((0.55, 0.24, 0.21), (0.34, 0.05, 0.07), (0.80, 0.65, 0.38), 0.05, 0.25, 5, 0.8, capillaries=2,
-                     vessel_width=1.8, patchy=0.7),
-    # bowel serosa: salmon pink, a few vessels running across it, a little fat
-    "bowel": Palette((0.90, 0.56, 0.60), (0.60, 0.10, 0.18), (0.95, 0.86, 0.70), 0.08, 0.1, 6, 0.8, capillaries=8,
-                     patchy=0.5, even=True),
-    # fat: yellow-white lobules, few vessels, drier
-    "fat": Palette((0.97, 0.88, 0.70), (0.70, 0.22, 0.22), (0.98, 0.92, 0.78), 0.0, 0.03, 2, 0.45, capillaries=3,
+    "liver": Palette((0.50, 0.23, 0.30), (0.34, 0.05, 0.10), (0.82, 0.70, 0.55), 0.05, 0.25, 5, 0.8, capillaries=5,
+                     vessel_width=1.8, patchy=0.7, sharp=0.6),
+    # bowel serosa: salmon pink, vessels running across it over a fine net, a little fat
+    "bowel": Palette((0.90, 0.58, 0.66), (0.52, 0.05, 0.16), (0.95, 0.86, 0.70), 0.08, 0.1, 6, 0.8, capillaries=14,
+                     patchy=0.3, even=True, violet=0.25, sharp=0.8),
+    # fat: cream-white lobules, few vessels, drier
+    "fat": Palette((0.95, 0.88, 0.80), (0.70, 0.22, 0.28), (0.97, 0.92, 0.86), 0.0, 0.03, 2, 0.45, capillaries=3,
                    vessel_width=0.8, patchy=0.6, lobular=1.0, even=True),
     # fascia and peritoneum: thin whitish sheets with fine vessels
     "fascia": Palette((0.93, 0.78, 0.82), (0.72, 0.20, 0.22), (0.95, 0.90, 0.80), 0.05, 0.03, 3, 0.5, capillaries=12,
-                      vessel_width=0.6, patchy=0.5, even=True),
+                      vessel_width=0.6, patchy=0.5, even=True, sharp=0.8),
     # the bed under the organs: pale pink peritoneum, vessels in patches
-    "peritoneum": Palette((0.92, 0.60, 0.68), (0.62, 0.10, 0.20), (0.95, 0.88, 0.74), 0.1, 0.1, 7, 0.8, capillaries=10,
-                          patchy=0.55),
+    "peritoneum": Palette((0.90, 0.66, 0.72), (0.50, 0.03, 0.13), (0.95, 0.88, 0.78), 0.1, 0.1, 8, 0.8, capillaries=16,
+                          patchy=0.4, grain=0.15, violet=0.45, sharp=1.0),
 }
 
 
@@ -83,14 +89,17 @@ def contrast(x: np.ndarray, gain: float) -> np.ndarray:
     return np.clip(0.5 + gain * (x - x.mean()), 0, 1)
 
 
-def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: int = 16, width: float = 1.0
-                ) -> np.ndarray:
+def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: int = 16, width: float = 1.0,
+                sharp: float = 0.0) -> np.ndarray:
     """Branching, meandering vessels in [0, 1], wrapping around the tile's edges: `count` trees of
-    varied calibre (times `width`) and depth (contrast), over `capillaries` times as many finer capillaries."""
+    varied calibre (times `width`) and depth (contrast), over `capillaries` times as many finer capillaries
+    (`sharp` widens them by up to 1.4x and cuts their edge blur by up to 70 %: crisp lines
+    that stay visible a pixel wide at the working distance)."""
     big = np.zeros((3 * size, 3 * size), np.float32)
     trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512 * width, 0,
               rng.uniform(0.4, 1.0)) for _ in range(count)]
-    trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), size / 512, 2, rng.uniform(0.5, 0.9))
+    trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), (1 + 0.4 * sharp) * size / 512, 2,
+               rng.uniform(0.5, 0.9))
               for _ in range(capillaries * count)]
     stack = trees
     while stack:
@@ -110,7 +119,7 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: in
                      thickness=max(1, int(round(width))), lineType=cv.LINE_AA)
         np.maximum(big, strength * layer, out=big)
     mask = big.reshape(3, size, 3, size).max(axis=(0, 2))  # fold the canvas onto one tile
-    sigma = 0.8 * size / 512 + 0.3
+    sigma = (1 - 0.7 * sharp) * 0.8 * size / 512 + 0.3
     return cv.GaussianBlur(np.tile(mask, (3, 3)), (0, 0), sigma)[size:2 * size, size:2 * size]
 
 
@@ -158,16 +167,20 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
     grain = periodic_noise(rng, size, 1.5, size // 64)  # relief: coarser than the colour grain, so no glitter
     fat = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.fat_amount)) * 6, 0, 1)
     blood = np.clip((periodic_noise(rng, size, 1.8, 3) - (1 - palette.blood_amount)) * 4, 0, 1)
-    v = vessel_mask(rng, size, palette.vessels, palette.capillaries, palette.vessel_width)
-    img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (0.7 + 0.6 * fine[..., None])
+    v = vessel_mask(rng, size, palette.vessels, palette.capillaries, palette.vessel_width, palette.sharp)
+    g = palette.grain
+    img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (1 - 0.3 * g + 0.6 * g * fine[..., None])
     if palette.even:  # fat and sheets: less mottled than mucosa
-        img = np.array(palette.mucosa, np.float32) * (0.85 + 0.25 * mottle[..., None]) * (0.9 + 0.2 * fine[..., None])
+        img = np.array(palette.mucosa, np.float32) * (0.85 + 0.25 * mottle[..., None]) * (1 - 0.1 * g + 0.2 * g * fine[..., None])
     img = img * (1 - fat[..., None]) + np.array(palette.fat, np.float32) * (0.8 + 0.2 * fine[..., None]) * fat[..., None]
     img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
     # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
     wet = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.wet)) * 5 + blood, 0, 1)
     if palette.patchy:  # drawn after the rest, so palettes without it are what they were
         v = v * np.clip((periodic_noise(rng, size, 2.0, 2) - palette.patchy) * 4 + 1, 0, 1)
+    if palette.violet:  # drawn after the rest, so palettes without it are what they were
+        patch = np.clip((periodic_noise(rng, size, 2.2, 2) - (1 - palette.violet)) * 3, 0, 1)[..., None]
+        img = img * (1 - 0.7 * patch) + 0.7 * patch * np.array([0.60, 0.50, 0.66], np.float32) * (0.6 + 0.5 * mottle[..., None])
     relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
     img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
     if palette.lobular:

@@ -1,9 +1,10 @@
-"""Blood pools: growth, shape and the sampled map, against answers worked out by hand."""
+"""Blood pools and streams: growth, shape and the sampled map, against answers worked out by hand."""
 
 import numpy as np
 
 from synthsurg.spec import BloodSpec
-from synthsurg.world.blood import EDGE_MM, SUCTION_S, Bleed, BloodMap, coverage, sample_bleeds
+from synthsurg.world.blood import (EDGE_MM, STREAM_GROW_S, SUCTION_S, Bleed, BloodMap, coverage, downhill_course,
+                                  sample_bleeds, stream)
 
 
 def pool(stretch=1.0, downhill=(1.0, 0.0), start_s=0.0, end_s=100.0, max_radius_mm=5.0):
@@ -62,3 +63,33 @@ def test_sampled_sources_run_down_the_slope_near_the_target():
     again = sample_bleeds(spec, 60.0, target, lambda x, y: 0.1 * x, np.random.default_rng(1))
     assert again == bleeds
     assert sample_bleeds(BloodSpec(), 60.0, target, lambda x, y: 0.0, np.random.default_rng(1)) == ()  # off by default
+
+
+def test_downhill_course_follows_the_steepest_slope_and_stops_where_level():
+    plane = downhill_course((0.0, 0.0), 3.0, 0.5, lambda x, y: -0.5 * x)  # falls towards +x
+    assert np.allclose(plane, np.column_stack([np.arange(7) * 0.5, np.zeros(7)]))
+    bowl = downhill_course((2.0, 0.0), 10.0, 0.5, lambda x, y: x ** 2 + y ** 2)
+    assert np.allclose(bowl, [[2, 0], [1.5, 0], [1, 0], [0.5, 0], [0, 0]])  # level at the bottom: it ends there
+
+
+def test_a_stream_runs_downhill_at_its_speed_then_is_suctioned():
+    # width 1.5 mm: pools of radius 0.75 every 0.5 mm from x = 0 to 3; the front reaches x at 1 + x / 2 s
+    drops = tuple(stream((0.0, 0.0), 1.0, 1.5, 3.0, 2.0, 1.0, lambda x, y: -x))
+    assert len(drops) == 7 and np.allclose([d.start_s for d in drops], 1 + np.arange(7) * 0.25)
+    at = lambda x, y, t: float(coverage(np.array([x]), np.array([y]), t, drops)[0])  # noqa: E731
+    assert at(2.5, 0.0, 2.0) == 0.0  # the front is at x = 2 and the pool there has not grown yet
+    assert at(2.5, 0.0, 3.0) == 1.0 and np.isclose(at(2.5, 0.75, 3.0), 0.5)  # grown: 0.75 mm either side
+    assert at(3.5, 0.0, 3.0) == 1.0 and at(4.0, 0.0, 3.0) == 0.0  # a rounded end, 0.75 mm past the last pool
+    end_s = 1 + 3.0 / 2 + STREAM_GROW_S + 1.0  # the front stops at 2.5 s; held 1 s once grown
+    assert all(d.end_s == end_s for d in drops) and at(2.5, 0.0, end_s + SUCTION_S) == 0.0
+
+
+def test_streams_are_drawn_after_the_pools():
+    target = np.array([0.0, 0.0, 0.0])
+    pools = sample_bleeds(BloodSpec(bleeds_per_min=(6.0, 6.0)), 60.0, target, lambda x, y: -x, np.random.default_rng(4))
+    both = sample_bleeds(BloodSpec(bleeds_per_min=(6.0, 6.0), streams_per_min=(3.0, 3.0), stream_width_mm=(1.5, 1.5),
+                                   stream_length_mm=(3.0, 3.0)), 60.0, target, lambda x, y: -x, np.random.default_rng(4))
+    assert both[:len(pools)] == pools and len(pools) > 0
+    drops = both[len(pools):]
+    assert len(drops) > 0 and len(drops) % 7 == 0  # whole streams of 7 pools each
+    assert all(d.max_radius_mm == 0.75 and d.stretch == 1.0 for d in drops)

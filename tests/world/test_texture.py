@@ -51,3 +51,31 @@ def test_lobules_peak_at_their_centres_and_tile():
     seam = np.abs(cells[:, 0] - cells[:, -1]).max()
     inner = np.abs(np.diff(cells, axis=1)).max()
     assert seam <= inner + 1e-6
+
+
+def test_grain_zero_leaves_only_the_mottle():
+    """No vessels, fat or blood and no grain: the albedo is the mucosa colour times (0.5 + 0.7 mottle), the
+    mottle being the first noise drawn from the generator."""
+    from dataclasses import replace
+
+    pal = replace(PALETTES["peritoneum"], vessels=0, fat_amount=0.0, blood_amount=0.0, grain=0.0, violet=0.0,
+                  patchy=0.0)
+    got = tissue_maps(np.random.default_rng(5), 64, pal).albedo
+    mottle = periodic_noise(np.random.default_rng(5), 64, 1.6, 2)
+    want = np.clip(np.array(pal.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * 255 + 0.5, 0, 255)
+    assert np.array_equal(got, want.astype(np.uint8))
+
+
+def test_sharp_vessels_have_crisper_edges_and_violet_patches_turn_blue():
+    import cv2 as cv
+    from dataclasses import replace
+
+    soft, crisp = (vessel_mask(np.random.default_rng(2), 256, 4, 4, 1.0, s) for s in (0.0, 1.0))
+    assert np.abs(np.diff(crisp, axis=1)).max() > 1.5 * np.abs(np.diff(soft, axis=1)).max()
+    assert np.corrcoef(soft.ravel(), crisp.ravel())[0, 1] > 0.8  # the same trees, only their edges differ
+
+    def mean_b(violet):
+        albedo = tissue_maps(np.random.default_rng(1), 128, replace(PALETTES["peritoneum"], violet=violet)).albedo
+        return cv.cvtColor(albedo.astype(np.float32) / 255, cv.COLOR_RGB2Lab)[..., 2].mean()
+
+    assert mean_b(0.6) < mean_b(0.0) - 1  # CIELAB b*: violet-grey patches move the tissue towards blue
