@@ -9,5 +9,5 @@ tools: {passes_per_min: [6, 10], kind: probe, shaft_radius_mm: 4.0, pass_s: [2.0
         touch_fraction: 0.6, sweep_deg: [0, 40]}
 camera: {path: robotic, distance_mm: [55, 95], move_s: [0.6, 1.2], hold_s: [0.2, 1.0], move_mm: [6, 16],
          zoom_mm: [-30, 30]}
-blood: {bleeds_per_min: [1, 3], hold_s: [1, 3], streams_per_min: [1, 3]}
+blood: {bleeds_per_min: [1, 3], hold_s: [1, 3]}
 optics: {vignetting: 0.3, noise_levels: 2.0, interlace: true, auto_exposure: true}

@@ -8,5 +8,5 @@ tools: {passes_per_min: [10, 16], kind: instruments, jaw_hz: [0.3, 1.0], gauze: 
 camera: {path: robotic, distance_mm: [50, 80], move_s: [2.0, 4.0], hold_s: [2.0, 5.0], move_mm: [6, 14],
          zoom_mm: [-15, 15]}
 optics: {vignetting: 0.4, noise_levels: 3.0, auto_exposure: true, smoke: 0.2}
-blood: {bleeds_per_min: [3, 6], streams_per_min: [2, 4]}
+blood: {bleeds_per_min: [3, 6], streams_per_min: [1, 2]}
 truth: {difficult_smoke: 0.182}
