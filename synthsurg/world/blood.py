@@ -43,10 +43,13 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
                   ) -> tuple[Bleed, ...]:
     """Sources starting at random times, within spec.offset_mm of the target; surface_z(x, y) gives the
     rest height, whose slope sets which way a pool runs."""
+    def source() -> tuple[float, float]:
+        r, a = uniform(rng, spec.offset_mm), rng.uniform(0, 2 * np.pi)
+        return float(target_mm[0] + r * np.cos(a)), float(target_mm[1] + r * np.sin(a))
+
     out = []
     for _ in range(int(rng.poisson(np.mean(spec.bleeds_per_min) * duration_s / 60))):
-        r, a = uniform(rng, spec.offset_mm), rng.uniform(0, 2 * np.pi)
-        x, y = float(target_mm[0] + r * np.cos(a)), float(target_mm[1] + r * np.sin(a))
+        x, y = source()
         slope = np.array([surface_z(x + 1, y) - surface_z(x - 1, y), surface_z(x, y + 1) - surface_z(x, y - 1)])
         down = -slope / np.linalg.norm(slope) if np.linalg.norm(slope) > 1e-9 else np.array([1.0, 0.0])
         start, rate, radius, stretch = (rng.uniform(0, duration_s), uniform(rng, spec.rate_mm2_s),
@@ -56,9 +59,7 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
                          float(start + grown_s + uniform(rng, spec.hold_s))))
     if spec.streams_per_min[1] > 0:  # drawn after the pools, so videos without streams are what they were
         for _ in range(int(rng.poisson(np.mean(spec.streams_per_min) * duration_s / 60))):
-            r, a = uniform(rng, spec.offset_mm), rng.uniform(0, 2 * np.pi)
-            source = (float(target_mm[0] + r * np.cos(a)), float(target_mm[1] + r * np.sin(a)))
-            out += stream(source, float(rng.uniform(0, duration_s)), uniform(rng, spec.stream_width_mm),
+            out += stream(source(), float(rng.uniform(0, duration_s)), uniform(rng, spec.stream_width_mm),
                           uniform(rng, spec.stream_length_mm), uniform(rng, spec.stream_speed_mm_s),
                           uniform(rng, spec.hold_s), surface_z)
     return tuple(out)
