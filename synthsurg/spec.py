@@ -100,7 +100,7 @@ class OrgansSpec:
     fascia_radius_mm: Range = _f((12.0, 25.0), 1, 200)
     spread_mm: float = _f(40.0, 0, 500, "organs are placed within this distance of the patch's middle")
     slide_mm: Range = _f((0.5, 2.5), 0, 50, "each organ's own breathing slide over the bed")
-    hue_deg: Range = _f((-12.0, 2.0), -180, 180, "domain randomisation per video: hue shift of every texture")
+    hue_deg: Range = _f((-11.0, 3.0), -180, 180, "domain randomisation per video: hue shift of every texture")
     saturation: Range = _f((0.85, 1.15), 0, 4, "per video: saturation gain of every texture")
     gloss: Range = _f((1.0, 1.6), 0.1, 10, "per video: divides every specular roughness (higher: glossier)")
 
