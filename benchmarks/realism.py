@@ -8,6 +8,8 @@ a* and b*, the difference and relative error) and whether ours is within 20 % of
 
     python benchmarks/realism.py DATASET [--frames 0,50,100,150] [--videos N] \
         [--real ../shared/reference/real_stereo_clip] [--sheet sheet.png] [--json realism.json]
+
+The real clip defaults to the repository's copy of it (tests/format/real_clip, with its NOTICE).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from synthsurg.format.video import read_frames, split_stereo
 from synthsurg.surgt.image_stats import STAT_NAMES, WIDTH_PX, image_stats
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_REAL = REPO.parent / "shared" / "reference" / "real_stereo_clip"
+DEFAULT_REAL = REPO / "tests" / "format" / "real_clip"  # a byte-identical copy of ../shared/reference/real_stereo_clip
 WITHIN = 0.20
 SIGNED = {"lab_a_mean", "lab_b_mean"}  # reported as a difference; the rest as a ratio
 PCT = {"specular_fraction", "red_dominant_fraction"}  # printed in %

@@ -98,6 +98,8 @@ class OrgansSpec:
     fat_radius_mm: Range = _f((3.0, 6.0), 0.5, 50)
     fascia: int = _f(0, 0, 6, "thin whitish sheets of fascia/peritoneum with fine vessels, draped over what lies below")
     fascia_radius_mm: Range = _f((12.0, 25.0), 1, 200)
+    fascia_opacity: Range = _f((0.5, 0.9), 0, 1, "a fascia sheet's opacity in its middle (per sheet); below 1 it "
+                               "frays out at its rim and what it lies on shows through; 1: opaque to a hard edge")
     spread_mm: float = _f(40.0, 0, 500, "organs are placed within this distance of the patch's middle")
     slide_mm: Range = _f((0.5, 2.5), 0, 50, "each organ's own breathing slide over the bed")
     hue_deg: Range = _f((-11.0, 3.0), -180, 180, "domain randomisation per video: hue shift of every texture")
@@ -147,7 +149,8 @@ class BloodSpec:
     rate_mm2_s: Range = _f((10.0, 40.0), 0.01, 1e5, "growth of a pool's area")
     max_radius_mm: Range = _f((2.0, 6.0), 0.1, 100, "half-width a pool grows to (across its flow)")
     stretch: Range = _f((1.0, 2.5), 1, 10, "length over width of a pool, which runs downhill")
-    hold_s: Range = _f((2.0, 6.0), 0, 1000, "how long a grown pool stays before it is suctioned away")
+    hold_s: Range = _f((2.0, 6.0), 0, 1000, "how long a grown pool (or a stream, once its last pool has grown) stays "
+                       "before it is suctioned away")
     streams_per_min: Range = _f((0.0, 0.0), 0, 600, "streams starting per minute: blood running downhill from a "
                                 "source near the target, over the organs' flanks (mean of the range)")
     stream_width_mm: Range = _f((1.0, 2.5), 0.05, 20, "width of a stream")

@@ -86,12 +86,23 @@ class MitsubaRenderer:
             scene[name] = self._sensor(view.k_render) | {"to_world": mi.ScalarTransform4f().translate([i, 0, 0])}
         blood = self._blood_weight()
         materials = {}  # parts of one kind and texture share one material (its bitmaps loaded once)
+        keys = []
         for i, part in enumerate(tissue.parts):
             key = (part.kind, id(world.maps[i]))
             if key not in materials:
                 materials[key] = self._tissue_bsdf(i, blood)
-            scene[part_key(i)] = self._meshes[part_key(i)]
-            scene[part_key(i)].set_bsdf(materials[key])
+            mesh = self._meshes[part_key(i)]
+            if tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1:
+                # translucent: its own look blended with the look of the part it lies on, by a per-vertex opacity
+                mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[part.vertices].astype(np.float32)))
+                under, key = keys[part.under], key + (keys[part.under],)
+                if key not in materials:
+                    materials[key] = mi.load_dict({"type": "blendbsdf", "bsdf_0": materials[under],
+                                                   "bsdf_1": materials[key[:2]], "weight": {
+                                                       "type": "mesh_attribute", "name": "vertex_opacity"}})
+            keys.append(key)
+            scene[part_key(i)] = mesh
+            mesh.set_bsdf(materials[key])
 
         def per_part(values) -> dict:  # one texel per part (the tool's uv picks its part's)
             img = np.array([values], np.float32)

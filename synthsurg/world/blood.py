@@ -67,17 +67,21 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
 
 def downhill_course(source: tuple[float, float], length_mm: float, step_mm: float, surface_z) -> np.ndarray:
     """(K, 2) rest-surface points from the source, step_mm apart, each a step down the steepest slope of
-    surface_z(x, y) from the last; it stops after length_mm or where the surface is level."""
+    surface_z(x, y) from the last; it stops after length_mm, where the surface is level, or where the next
+    step would not go down (the bottom of a hollow: blood pools there rather than rock across it)."""
     pts = [np.asarray(source, np.float64)]
     d = 0.5 * step_mm
-    for _ in range(int(length_mm / step_mm)):
+    for _ in range(int(length_mm / step_mm + 1e-9)):
         x, y = pts[-1]
-        z = surface_z(np.array([x + d, x - d, x, x]), np.array([y, y, y + d, y - d]))
+        z = surface_z(np.array([x + d, x - d, x, x, x]), np.array([y, y, y + d, y - d, y]))
         slope = np.array([z[0] - z[1], z[2] - z[3]]) / (2 * d)
         norm = float(np.hypot(*slope))
         if norm < 1e-3:
             break
-        pts.append(pts[-1] - step_mm * slope / norm)
+        nxt = pts[-1] - step_mm * slope / norm
+        if surface_z(nxt[:1], nxt[1:])[0] >= z[4]:
+            break
+        pts.append(nxt)
     return np.array(pts)
 
 
@@ -85,7 +89,7 @@ def stream(source: tuple[float, float], start_s: float, width_mm: float, length_
            hold_s: float, surface_z) -> list[Bleed]:
     """A stream as a chain of small round pools along its downhill course, a third of its width apart:
     each wells up when the front (speed_mm_s from start_s) reaches it, over STREAM_GROW_S, to half the
-    width; the whole stream is suctioned hold_s after its front stops."""
+    width; the whole stream is suctioned hold_s after its last pool has grown."""
     step = width_mm / 3
     course = downhill_course(source, length_mm, step, surface_z)
     arrive = start_s + step * np.arange(len(course)) / speed_mm_s

@@ -5,6 +5,9 @@ Over it lie, in this order: solid organs (half-ellipsoids on an elliptic footpri
 bowel loops (bent tubes whose radius narrows at haustra-like folds, rounded ends), fat clusters (squashed
 ellipsoidal lobules) and fascia sheets (thin sheets draped over whatever lies below them). Each sinks a
 little into what it lies on, so no crack shows; its edge over the deeper bed is a real depth edge.
+A fascia sheet may be translucent: a per-vertex opacity, highest in its middle and fraying out to 0 at
+its rim, blends its look with that of the part it mostly lies on (the renderer's blend; the sheet stays
+the surface the truth tracks).
 
 All parts are concatenated into one TissueMesh (faces indexed over all vertices), so the ground truth
 treats every part alike: a keypoint is a material point of any part. `envelope_mm` is the rest height
@@ -41,6 +44,7 @@ class Part:
     first_face: int
     n_faces: int
     slide_mm: tuple[float, float] = (0.0, 0.0)
+    under: int = 0  # the part it mostly lies on (whose look shows through a translucent sheet)
 
     @property
     def vertices(self) -> slice:
@@ -203,9 +207,14 @@ class Fat:
 
 @dataclass(frozen=True)
 class Fascia:
+    """A sheet on an elliptic footprint, FASCIA_LIFT_MM over what lies below; `opacity` in its middle
+    (1: opaque), fraying out to 0 over the outer `fray` of its radius (per RING_SECTORS angle)."""
+
     centre_mm: tuple[float, float]
     half_axes_mm: tuple[float, float]
     angle_rad: float
+    opacity: float = 1.0
+    fray: np.ndarray | None = None  # (RING_SECTORS,) in (0, 1]; None: opaque to the rim
 
     def top(self, x, y, below):
         """The sheet's height at (x, y) (NaN outside it)."""
@@ -216,6 +225,25 @@ class Fascia:
         radius, angle, faces = polar_patch(24)
         x, y = _ellipse_xy(self.centre_mm, self.half_axes_mm, self.angle_rad, radius, angle)
         return np.stack([x, y, below(x, y) + FASCIA_LIFT_MM], 1), faces
+
+    def vertex_opacity(self) -> np.ndarray:
+        """Per mesh vertex: `opacity`, falling smoothly to 0 at the rim over the outer `fray` of the radius."""
+        radius, _, _ = polar_patch(24)
+        if self.fray is None:
+            return np.full(len(radius), self.opacity)
+        t = np.clip((1 - radius) / np.concatenate([[1.0], np.tile(self.fray, 24)]), 0, 1)
+        return self.opacity * t * t * (3 - 2 * t)
+
+
+def fray_profile(rng: np.random.Generator, lo: float = 0.15, hi: float = 0.45) -> np.ndarray:
+    """A ragged rim: per angle, the outer fraction of the radius over which a sheet fades out (a few
+    random harmonics, so neighbouring angles fade alike)."""
+    angle = 2 * np.pi * np.arange(RING_SECTORS) / RING_SECTORS
+    k = np.arange(1, 6)[:, None]
+    amplitude, phase = rng.normal(0, 1, (5, 1)) / k, rng.uniform(0, 2 * np.pi, (5, 1))
+    wave = (amplitude * np.cos(k * angle + phase)).sum(0)
+    wave = (wave - wave.min()) / max(np.ptp(wave), 1e-9)
+    return lo + (hi - lo) * wave
 
 
 def outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -258,19 +286,24 @@ def sample_organs(spec: OrgansSpec, rng: np.random.Generator) -> list[tuple[str,
         out.append(("fat", Fat(c + rng.normal(0, 4.0, (n, 2)), rng.uniform(*spec.fat_radius_mm, n))))
     for _ in range(spec.fascia):
         a = uniform(rng, spec.fascia_radius_mm)
-        out.append(("fascia", Fascia(tuple(place()), (a, a * rng.uniform(0.4, 0.9)), rng.uniform(0, np.pi))))
+        centre, axes, angle = tuple(place()), (a, a * rng.uniform(0.4, 0.9)), rng.uniform(0, np.pi)
+        opacity = uniform(rng, spec.fascia_opacity)  # opaque sheets draw nothing more: their scenes are as before
+        out.append(("fascia", Fascia(centre, axes, angle, opacity, None if opacity == 1 else fray_profile(rng))))
     return out
 
 
 def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_mm: float, spec: OrgansSpec,
             solid_texture: str, rng: np.random.Generator):
-    """Bed plus organs: (vertices, faces, parts, envelope_mm), the organs drawn from rng. Each organ lies on
-    the envelope of what came before it (the bed alone for solid organs)."""
+    """Bed plus organs: (vertices, faces, parts, envelope_mm, opacity), the organs drawn from rng. Each organ
+    lies on the envelope of what came before it (the bed alone for solid organs). opacity: per vertex, None
+    when every part is opaque."""
     xs = np.linspace(-size_mm / 2, size_mm / 2, grid)
     gx, gy = np.meshgrid(xs, xs)
     bed_z = bed_vertices_mm[:, 2].reshape(grid, grid)
     envelope = bed_z.copy()
+    top_part = np.zeros(envelope.shape, np.int64)  # which part is topmost at each grid point
     verts, faces = [bed_vertices_mm], [bed_faces]
+    opacity = [np.ones(len(bed_vertices_mm))]
     parts = [Part("bed", None, 0, len(bed_vertices_mm), 0, len(bed_faces))]
     n_v, n_f = len(bed_vertices_mm), len(bed_faces)
 
@@ -287,12 +320,19 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
         v, f = shape.mesh(support)
         lo, hi = v[:, :2].min(axis=0) - 1, v[:, :2].max(axis=0) + 1
         near = (gx >= lo[0]) & (gx <= hi[0]) & (gy >= lo[1]) & (gy <= hi[1])  # the grid under its footprint
-        envelope[near] = np.fmax(envelope[near], shape.top(gx[near], gy[near], support))
+        top = shape.top(gx[near], gy[near], support)
+        covered = top_part[near][np.isfinite(top)]
+        under = int(np.bincount(covered).argmax()) if len(covered) else 0
+        top_part[near] = np.where(top > envelope[near], len(parts), top_part[near])
+        envelope[near] = np.fmax(envelope[near], top)
         slide = uniform(rng, spec.slide_mm)
         a = rng.uniform(0, 2 * np.pi)
         texture = solid_texture if kind == "solid" else KIND_TEXTURE[kind]
-        parts.append(Part(kind, texture, n_v, len(v), n_f, len(f), (float(slide * np.cos(a)), float(slide * np.sin(a)))))
+        parts.append(Part(kind, texture, n_v, len(v), n_f, len(f), (float(slide * np.cos(a)), float(slide * np.sin(a))),
+                          under))
+        opacity.append(shape.vertex_opacity() if kind == "fascia" else np.ones(len(v)))
         verts.append(v)
         faces.append(f + n_v)
         n_v, n_f = n_v + len(v), n_f + len(f)
-    return np.concatenate(verts), np.concatenate(faces), tuple(parts), envelope
+    opacity = np.concatenate(opacity)
+    return np.concatenate(verts), np.concatenate(faces), tuple(parts), envelope, None if opacity.min() == 1 else opacity

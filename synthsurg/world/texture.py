@@ -38,7 +38,7 @@ class Palette:
     even: bool = False  # less mottled than mucosa (fat, fascia)
     grain: float = 1.0  # amount of the mm-scale colour grain (0: smooth serosa)
     violet: float = 0.0  # share of the surface under violet-grey patches (thin serosa over dark tissue)
-    sharp: float = 0.0  # towards 1: capillaries up to 1.4x wider with crisp edges (less blur), as on real serosa
+    sharp: float = 0.0  # towards 1: crisper vessels (less blur) and capillaries drawn up to 1.4x wider, as on real serosa
 
 
 PALETTES = {  # after the real clip: smooth pale serosa under sharp red capillaries, violet-grey patches, cream fat
@@ -93,8 +93,9 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: in
                 sharp: float = 0.0) -> np.ndarray:
     """Branching, meandering vessels in [0, 1], wrapping around the tile's edges: `count` trees of
     varied calibre (times `width`) and depth (contrast), over `capillaries` times as many finer capillaries
-    (`sharp` widens them by up to 1.4x and cuts their edge blur by up to 70 %: crisp lines
-    that stay visible a pixel wide at the working distance)."""
+    (`sharp` widens them by up to 1.4x before their line width rounds to whole texels, and cuts the
+    size-dependent part of every vessel's edge blur by up to 70 %: crisp lines that stay visible a pixel
+    wide at the working distance)."""
     big = np.zeros((3 * size, 3 * size), np.float32)
     trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512 * width, 0,
               rng.uniform(0.4, 1.0)) for _ in range(count)]
@@ -163,15 +164,16 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
 
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
     mottle = periodic_noise(rng, size, 1.6, 2)
-    fine = contrast(periodic_noise(rng, size, 1.5, size // 32), 2.0)  # mm-scale patchiness
-    grain = periodic_noise(rng, size, 1.5, size // 64)  # relief: coarser than the colour grain, so no glitter
+    fine = contrast(periodic_noise(rng, size, 1.5, size // 32), 2.0)  # mm-scale colour grain (palette.grain)
+    relief_noise = periodic_noise(rng, size, 1.5, size // 64)  # relief: coarser than the colour grain, no glitter
     fat = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.fat_amount)) * 6, 0, 1)
     blood = np.clip((periodic_noise(rng, size, 1.8, 3) - (1 - palette.blood_amount)) * 4, 0, 1)
     v = vessel_mask(rng, size, palette.vessels, palette.capillaries, palette.vessel_width, palette.sharp)
     g = palette.grain
-    img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (1 - 0.3 * g + 0.6 * g * fine[..., None])
     if palette.even:  # fat and sheets: less mottled than mucosa
         img = np.array(palette.mucosa, np.float32) * (0.85 + 0.25 * mottle[..., None]) * (1 - 0.1 * g + 0.2 * g * fine[..., None])
+    else:
+        img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (1 - 0.3 * g + 0.6 * g * fine[..., None])
     img = img * (1 - fat[..., None]) + np.array(palette.fat, np.float32) * (0.8 + 0.2 * fine[..., None]) * fat[..., None]
     img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
     # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
@@ -181,7 +183,7 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
     if palette.violet:  # drawn after the rest, so palettes without it are what they were
         patch = np.clip((periodic_noise(rng, size, 2.2, 2) - (1 - palette.violet)) * 3, 0, 1)[..., None]
         img = img * (1 - 0.7 * patch) + 0.7 * patch * np.array([0.60, 0.50, 0.66], np.float32) * (0.6 + 0.5 * mottle[..., None])
-    relief = 0.5 * grain + 0.3 * fat + 0.4 * v + 0.2 * mottle
+    relief = 0.5 * relief_noise + 0.3 * fat + 0.4 * v + 0.2 * mottle
     img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
     if palette.lobular:
         cells = lobules(rng, size, int(0.0008 * size * size))

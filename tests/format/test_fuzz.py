@@ -146,11 +146,13 @@ def test_truncated_to_half(valid, tmp_path, kind):
     if data[cut - 1:cut] == b"\n":  # a line-based file cut between lines reads as a shorter one (the GT's
         cut += 1                    # length is checked against the video's by the protocol): cut in a line
     start = data.find(b"\n", cut) + 1
-    line = data[start:data.find(b"\n", start)]
-    if KINDS[kind][2] == "yaml" and start and b":" in line:
+    end = data.find(b"\n", start)
+    line = data[start:end if end >= 0 else None]
+    if KINDS[kind][2] == "yaml" and start and b":" in line and not line.lstrip().startswith(b"-"):
         # a mapping cut inside a value can still read as a shorter valid one (7.0 cut to 7, all later keys
-        # at their defaults): cut inside the next line's key instead, where no ':' follows
-        cut = start + len(line) - len(line.lstrip()) + 2
+        # at their defaults): cut after the next line's key's first character instead ("7: [..." to "7",
+        # not "7:", which is a valid key with a null value), where no ':' follows
+        cut = start + len(line) - len(line.lstrip()) + 1
     _assert_refused(kind, _corrupt(tmp_path, valid, kind, data[:cut]), "truncated")
 
 

@@ -274,3 +274,44 @@ def test_a_thread_or_swab_over_the_keypoint_occludes_it_as_what_it_is(kind):
         assert not kf.visible and f"occluded_{kind}" in kf.reasons.split("+"), kf.reasons
         found += 1
     assert found >= 3
+
+
+def test_a_translucent_sheet_shows_what_it_lies_on():
+    """A fascia sheet's look is blended with the part it lies on by its per-vertex opacity: at 0 its pixels
+    are the bare scene's (the organ below shows through, 0.8 mm higher), at 1 its own, and at 0.5 exactly the
+    mean of the two (the blend is linear in the BSDF, and with the delta spot light each sample's value
+    depends on its pixel position alone, which the seed fixes)."""
+    import dataclasses
+
+    organs = {"solid": 1, "spread_mm": 0.0, "solid_radius_mm": [30, 30]}
+    sheet = {"fascia": 1, "fascia_radius_mm": [12, 12], "fascia_opacity": [0.5, 0.5]}
+    spec = tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, organs=organs | sheet)
+    world, views, _, _ = setup(spec)
+    assert [(p.kind, p.under) for p in world.tissue.parts] == [("bed", 0), ("solid", 0), ("fascia", 1)]
+    first = world.tissue.parts[2].first_vertex
+
+    def render(world, opacity):
+        if opacity is not None:
+            opacity = np.where(np.arange(len(world.tissue.vertices_mm)) >= first, opacity, 1.0)
+        world = dataclasses.replace(world, tissue=dataclasses.replace(world.tissue, opacity=opacity))
+        renderer = MitsubaRenderer(world, views, 4, "llvm_ad_rgb")
+        renderer.update(world.state(0))
+        return renderer.render(0)[0], renderer
+
+    clear, renderer = render(world, 0.0)
+    half, _ = render(world, 0.5)
+    opaque, _ = render(world, None)  # no opacity: the sheet's own material alone
+    bare_world, _, _, _ = setup(tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, organs=organs))
+    assert np.array_equal(bare_world.tissue.vertices_mm, world.tissue.vertices_mm[:first])  # the same bed and organ
+    bare_world = dataclasses.replace(bare_world, poses=world.poses)  # the camera aimed 0.8 mm lower: aim it alike
+    bare, _ = render(bare_world, None)
+    h, w = clear.shape[:2]
+    jj, ii = np.meshgrid(np.arange(w), np.arange(h))
+    _, _, face, _ = renderer.surface_hits(*renderer.camera_rays(0, np.column_stack([jj.ravel(), ii.ravel()])))
+    on_sheet = (face >= world.tissue.parts[2].first_face).reshape(h, w)
+    assert on_sheet.sum() > 200
+    assert np.allclose(half[on_sheet], (clear[on_sheet] + opaque[on_sheet]) / 2, atol=1e-4)
+    to_bare = np.abs(clear[on_sheet] - bare[on_sheet]).mean()
+    assert to_bare < 0.2 * np.abs(opaque[on_sheet] - bare[on_sheet]).mean()
+    far = ~cv.dilate(on_sheet.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # no sample on the sheet
+    assert np.array_equal(clear[far], bare[far])

@@ -70,6 +70,10 @@ def test_downhill_course_follows_the_steepest_slope_and_stops_where_level():
     assert np.allclose(plane, np.column_stack([np.arange(7) * 0.5, np.zeros(7)]))
     bowl = downhill_course((2.0, 0.0), 10.0, 0.5, lambda x, y: x ** 2 + y ** 2)
     assert np.allclose(bowl, [[2, 0], [1.5, 0], [1, 0], [0.5, 0], [0, 0]])  # level at the bottom: it ends there
+    # off the grid of steps: 2.1 -> ... -> 0.1; the next step (to -0.4) would climb, so it stops at 0.1
+    off = downhill_course((2.1, 0.0), 10.0, 0.5, lambda x, y: x ** 2 + y ** 2)
+    assert np.allclose(off, np.column_stack([2.1 - 0.5 * np.arange(5), np.zeros(5)]))
+    assert len(downhill_course((0.0, 0.0), 0.3, 0.1, lambda x, y: -x)) == 4  # 0.3 / 0.1 is 2.9999...: 3 steps
 
 
 def test_a_stream_runs_downhill_at_its_speed_then_is_suctioned():

@@ -4,7 +4,8 @@ the composed world (parts, envelope, each organ's own breathing slide)."""
 import numpy as np
 
 from synthsurg.spec import OrgansSpec, TissueSpec
-from synthsurg.world.organs import SINK_MM, Bowel, Fat, Solid, compose, grid_height_mm, outward, polar_patch
+from synthsurg.world.organs import (RING_SECTORS, SINK_MM, Bowel, Fascia, Fat, Solid, compose, fray_profile, grid_height_mm,
+                                    outward, polar_patch)
 from synthsurg.world.timeline import build_world
 from synthsurg.world.tissue import make_tissue, with_organs
 from tests.conftest import tiny_spec
@@ -115,3 +116,44 @@ def test_each_organ_slides_over_the_bed_by_its_own_amount():
         assert np.allclose(moved[part.vertices, :2], want, atol=1e-9)
         assert np.allclose(moved[part.vertices, 2], d.breathing_mm, atol=1e-9)
     assert len({p.slide_mm for p in world.tissue.parts}) == 3  # the bed's own (0, 0) and two drawn ones
+
+
+def test_a_fascia_sheet_frays_from_its_opacity_to_nothing_at_the_rim():
+    fray = np.linspace(0.2, 0.5, RING_SECTORS)
+    sheet = Fascia((0.0, 0.0), (10.0, 6.0), 0.0, 0.6, fray)
+    radius, angle, _ = polar_patch(24)
+    op = sheet.vertex_opacity()
+    assert op.shape == radius.shape and op[0] == 0.6  # the middle: its opacity
+    assert np.all(op[radius == 1] == 0)  # the rim: nothing
+    per_angle = np.concatenate([[1.0], np.tile(fray, 24)])
+    assert np.all(op[1 - radius >= per_angle] == 0.6)  # opaque-most inside each angle's fray
+    rings = op[1:].reshape(24, RING_SECTORS)  # rings outwards, one column per angle
+    assert np.all(np.diff(rings, axis=0) <= 0)  # fading monotonically outwards
+    k = np.argmin(np.abs(1 - radius[1:RING_SECTORS * 24 + 1:RING_SECTORS] - 0.1))  # a ring at 1 - r = 0.1
+    t = (1 - radius[1 + k * RING_SECTORS]) / 0.2  # at the narrowest fray (0.2): smoothstep of t
+    assert np.isclose(rings[k, 0], 0.6 * t * t * (3 - 2 * t))
+    assert np.all(Fascia((0.0, 0.0), (10.0, 6.0), 0.0).vertex_opacity() == 1)  # the default: opaque
+
+
+def test_fray_profile_spans_its_range():
+    fray = fray_profile(np.random.default_rng(0), 0.15, 0.45)
+    assert fray.shape == (RING_SECTORS,) and np.isclose(fray.min(), 0.15) and np.isclose(fray.max(), 0.45)
+    assert np.abs(np.diff(fray)).max() < 0.1  # neighbouring angles fade alike
+
+
+def test_a_translucent_sheet_records_what_it_mostly_lies_on():
+    t = TissueSpec(grid=60, bumps=0, dome_mm=(0.0, 0.0))
+    bed = make_tissue(t, np.random.default_rng(0))
+    over_solid = OrgansSpec(solid=1, fascia=1, spread_mm=0.0, solid_radius_mm=(30.0, 30.0),
+                            fascia_radius_mm=(10.0, 10.0), fascia_opacity=(0.5, 0.5))
+    tissue = with_organs(bed, over_solid, t.size_mm, "liver", np.random.default_rng(1))
+    assert [(p.kind, p.under) for p in tissue.parts] == [("bed", 0), ("solid", 0), ("fascia", 1)]
+    fascia = tissue.parts[2]
+    assert np.all(tissue.opacity[:fascia.first_vertex] == 1) and tissue.opacity[fascia.first_vertex] == 0.5
+    assert tissue.opacity[fascia.vertices].min() == 0
+    on_bed = with_organs(bed, OrgansSpec(fascia=1, fascia_opacity=(0.5, 0.5)), t.size_mm, "liver",
+                         np.random.default_rng(1))
+    assert [(p.kind, p.under) for p in on_bed.parts] == [("bed", 0), ("fascia", 0)]
+    opaque = with_organs(bed, OrgansSpec(solid=1, fascia=1, fascia_opacity=(1.0, 1.0)), t.size_mm, "liver",
+                         np.random.default_rng(1))
+    assert opaque.opacity is None  # opaque sheets: no opacity at all, and the same draws as before it existed
