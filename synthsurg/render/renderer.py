@@ -95,11 +95,12 @@ class MitsubaRenderer:
             if tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1:
                 # translucent: its own look blended with the look of the part it lies on, by a per-vertex opacity
                 mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[part.vertices].astype(np.float32)))
-                under, key = keys[part.under], key + (keys[part.under],)
+                own, under = key, keys[part.under]
+                key = own + (under,)
                 if key not in materials:
                     materials[key] = mi.load_dict({"type": "blendbsdf", "bsdf_0": materials[under],
-                                                   "bsdf_1": materials[key[:2]], "weight": {
-                                                       "type": "mesh_attribute", "name": "vertex_opacity"}})
+                                                   "bsdf_1": materials[own],
+                                                   "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
             keys.append(key)
             scene[part_key(i)] = mesh
             mesh.set_bsdf(materials[key])

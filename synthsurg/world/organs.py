@@ -27,6 +27,7 @@ from synthsurg.spec import OrgansSpec
 SINK_MM = 1.0  # a solid organ's rim lies this far below the bed (no crack between them)
 FASCIA_LIFT_MM = 0.8  # a fascia sheet's height over what lies below it
 RING_SECTORS = 96  # around a polar patch
+FASCIA_RINGS = 24  # rings of a fascia sheet's polar patch (its mesh and its opacity agree on them)
 TUBE_SECTORS = 28  # around a bowel loop
 # each kind's library texture (the solid organs' is organs.solid_texture)
 KIND_TEXTURE = {"bowel": "bowel", "fat": "fat", "fascia": "fascia"}
@@ -222,16 +223,16 @@ class Fascia:
         return np.where(inside, below(x, y) + FASCIA_LIFT_MM, np.nan)
 
     def mesh(self, below):
-        radius, angle, faces = polar_patch(24)
+        radius, angle, faces = polar_patch(FASCIA_RINGS)
         x, y = _ellipse_xy(self.centre_mm, self.half_axes_mm, self.angle_rad, radius, angle)
         return np.stack([x, y, below(x, y) + FASCIA_LIFT_MM], 1), faces
 
     def vertex_opacity(self) -> np.ndarray:
         """Per mesh vertex: `opacity`, falling smoothly to 0 at the rim over the outer `fray` of the radius."""
-        radius, _, _ = polar_patch(24)
+        radius, _, _ = polar_patch(FASCIA_RINGS)
         if self.fray is None:
             return np.full(len(radius), self.opacity)
-        t = np.clip((1 - radius) / np.concatenate([[1.0], np.tile(self.fray, 24)]), 0, 1)
+        t = np.clip((1 - radius) / np.concatenate([[1.0], np.tile(self.fray, FASCIA_RINGS)]), 0, 1)
         return self.opacity * t * t * (3 - 2 * t)
 
 
