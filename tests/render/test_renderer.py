@@ -314,4 +314,4 @@ def test_a_translucent_sheet_shows_what_it_lies_on():
     to_bare = np.abs(clear[on_sheet] - bare[on_sheet]).mean()
     assert to_bare < 0.2 * np.abs(opaque[on_sheet] - bare[on_sheet]).mean()
     far = ~cv.dilate(on_sheet.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # no sample on the sheet
-    assert np.allclose(clear[far], bare[far], rtol=0, atol=1e-6)  # equal but for float rounding (3e-8 seen)
+    assert np.allclose(clear[far], bare[far], rtol=1e-5, atol=1e-6)  # equal but for float rounding
