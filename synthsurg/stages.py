@@ -29,7 +29,8 @@ from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import World, build_world
 from synthsurg.writers import VIDEO_NAME, DenseSink, VideoSink, write_truth
 
-MAX_DRAWS = 8  # keypoint draws per video (the smoke too from the third on) before it fails
+NEAR_DRAWS = 8  # keypoint draws in the middle of the view, where the instruments are aimed (the smoke is redrawn
+MAX_DRAWS = 16  # too from the third on); then anywhere in the view, before the video fails
 
 
 class Unscorable(Exception):
@@ -82,16 +83,19 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
         smoke = smoke_seed(seed, index, attempt)
         state = world.state(0)
         renderer.update(state)
-        points = pick_points(world, state, rect, renderer.first_hits, n_keypoints, seed, index, smoke, attempt)
+        points = pick_points(world, state, rect, renderer.first_hits, n_keypoints, seed, index, smoke, attempt,
+                             anywhere=attempt >= NEAR_DRAWS)
         if len(points) < n_keypoints:
             raise InputError(f"video {video_id}: found {len(points)} of {n_keypoints} keypoints on visible tissue in "
                              f"frame 0 (preset {spec.name}); try fewer --keypoints")
+        if attempt and not scorable(labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None)), need):
+            continue  # a redraw is first labelled on the ray casts alone, and rendered only if it can be scored
         truth = VideoTruth(world, rect, points, smoke, track_points)
         try:
             with atomic_folder(final) as folder:
                 keypoints, tracks = _frames(world, renderer, rect, truth, endoscope(smoke), folder, with_dense,
                                             on_frames)
-                if any(not kp.anchors or kp.longest_subsequence() < need for kp in keypoints):
+                if not scorable(keypoints, need):
                     raise Unscorable
                 write_truth(folder, video_id, keypoints, tracks, rig.calibration(), info)
             return
@@ -99,6 +103,21 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
             on_frames(-spec.video.n_frames)
     raise InputError(f"video {video_id}: no keypoint with an anchor and {need} clear frames after it in "
                      f"{MAX_DRAWS} draws (preset {spec.name}); try a longer video or a smaller truth.min_scored_fraction")
+
+
+def scorable(keypoints: list[KeypointTruth], need: int) -> bool:
+    """Every keypoint has an anchor followed by `need` frames up to its last clear one."""
+    return all(kp.anchors and kp.longest_subsequence() >= need for kp in keypoints)
+
+
+def labels_only(world: World, renderer, truth: VideoTruth) -> list[KeypointTruth]:
+    """The finished keypoint truth of every frame, without rendering: the labels need only the ray casts
+    (the renderer's state, not its images), so this costs a small part of a render."""
+    for f in range(world.n_frames):
+        state = world.state(f)
+        renderer.update(state)
+        truth.label(state, renderer.first_hits)
+    return truth.finish()[0]
 
 
 def _frames(world: World, renderer, rect: Rectification, truth: VideoTruth, endoscope, folder: Path,

@@ -125,21 +125,22 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
                      face_part: np.ndarray | None, rect: Rectification,
                      width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
                      rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
-                     near_radius_mm: float = 8.0,
+                     near_radius_mm: float = 8.0, central: bool = True,
                      more_difficulty: Callable[[list[KeypointFrame], list[MaterialPoint]], list[KeypointFrame]]
                      = lambda labels, points: labels,
                      ) -> list[MaterialPoint]:
     """n material points on visible, well-textured tissue (of any part: textures[face_part[f]] is face f's
-    texture; face_part None: one texture) near the middle of the first frame, and within
-    near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there.
+    texture; face_part None: one texture) near the middle of the first frame (anywhere in it if not
+    central), and within near_radius_mm of near_mm if given (where the instruments are aimed) when there is
+    enough tissue there.
     Each is clearly visible in frame 0 (after more_difficulty, e.g. smoke), so it has an anchor there."""
     from synthsurg.truth.keypoints import pick_keypoints
 
     x_face = state.tissue_mm[faces].mean(axis=1)
     _, uv_l, _, front = to_rectified(x_face, state.world_from_left, rect)
     # near where the camera looks, which is where the instruments work
-    central = front & (np.abs(uv_l[:, 0] - width_px / 2) < 0.2 * width_px) & \
-        (np.abs(uv_l[:, 1] - height_px / 2) < 0.25 * height_px)
+    central = front & (np.abs(uv_l[:, 0] - width_px / 2) < (0.2 if central else 0.5) * width_px) & \
+        (np.abs(uv_l[:, 1] - height_px / 2) < (0.25 if central else 0.5) * height_px)
     pool = np.flatnonzero(central)
     if near_mm is not None:
         close = np.flatnonzero(central & (np.linalg.norm(x_face[:, :2] - near_mm[:2], axis=1) < near_radius_mm))

@@ -46,9 +46,10 @@ def image_difficulty(labels: list[KeypointFrame], points: list[MaterialPoint], w
 
 
 def pick_points(world: World, state: FrameState, rect: Rectification, first_hits: FirstHits, n: int, seed: int,
-                video: int, smoke: int, attempt: int = 0) -> list[MaterialPoint]:
+                video: int, smoke: int, attempt: int = 0, anywhere: bool = False) -> list[MaterialPoint]:
     """n keypoints clearly visible in frame 0, clear of smoke and blood there unless those cover every
-    candidate; a redraw (attempt > 0) draws other candidates."""
+    candidate, near the middle of the view and where the instruments are aimed (anywhere in the view if
+    `anywhere`); a redraw (attempt > 0) draws other candidates."""
     rig = world.rig
     keys = ("keypoints",) if attempt == 0 else ("keypoints", attempt)
 
@@ -56,7 +57,8 @@ def pick_points(world: World, state: FrameState, rect: Rectification, first_hits
         return choose_keypoints(state, world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
                                 world.tissue.face_part() if len(world.tissue.parts) > 1 else None, rect, rig.width_px,
                                 rig.height_px, world.spec.truth, first_hits, n, child_rng(seed, "video", video, *keys),
-                                near_mm=world.target_mm if world.passes else None, more_difficulty=more_difficulty)
+                                near_mm=world.target_mm if world.passes and not anywhere else None, central=not anywhere,
+                                more_difficulty=more_difficulty)
 
     points = draw(lambda labels, cands: image_difficulty(labels, cands, world, state.t_s, smoke))
     return points if len(points) == n else draw(lambda labels, cands: labels)
