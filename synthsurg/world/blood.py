@@ -50,7 +50,7 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
     out = []
     for _ in range(int(rng.poisson(np.mean(spec.bleeds_per_min) * duration_s / 60))):
         x, y = source()
-        slope = np.array([surface_z(x + 1, y) - surface_z(x - 1, y), surface_z(x, y + 1) - surface_z(x, y - 1)])
+        slope = rest_slope(x, y, 1.0, surface_z)
         down = -slope / np.linalg.norm(slope) if np.linalg.norm(slope) > 1e-9 else np.array([1.0, 0.0])
         start, rate, radius, stretch = (rng.uniform(0, duration_s), uniform(rng, spec.rate_mm2_s),
                                         uniform(rng, spec.max_radius_mm), uniform(rng, spec.stretch))
@@ -65,6 +65,12 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
     return tuple(out)
 
 
+def rest_slope(x: float, y: float, d_mm: float, surface_z) -> np.ndarray:
+    """(dz/dx, dz/dy) of the rest surface at (x, y), by central differences over +/- d_mm."""
+    z = surface_z(np.array([x + d_mm, x - d_mm, x, x]), np.array([y, y, y + d_mm, y - d_mm]))
+    return np.array([z[0] - z[1], z[2] - z[3]]) / (2 * d_mm)
+
+
 def downhill_course(source: tuple[float, float], length_mm: float, step_mm: float, surface_z) -> np.ndarray:
     """(K, 2) rest-surface points from the source, step_mm apart, each a step down the steepest slope of
     surface_z(x, y) from the last; it stops after length_mm, where the surface is level, or where the next
@@ -73,13 +79,12 @@ def downhill_course(source: tuple[float, float], length_mm: float, step_mm: floa
     d = 0.5 * step_mm
     for _ in range(int(length_mm / step_mm + 1e-9)):
         x, y = pts[-1]
-        z = surface_z(np.array([x + d, x - d, x, x, x]), np.array([y, y, y + d, y - d, y]))
-        slope = np.array([z[0] - z[1], z[2] - z[3]]) / (2 * d)
+        slope = rest_slope(x, y, d, surface_z)
         norm = float(np.hypot(*slope))
         if norm < 1e-3:
             break
         nxt = pts[-1] - step_mm * slope / norm
-        if surface_z(nxt[:1], nxt[1:])[0] >= z[4]:
+        if surface_z(nxt[:1], nxt[1:])[0] >= surface_z(pts[-1][:1], pts[-1][1:])[0]:
             break
         pts.append(nxt)
     return np.array(pts)

@@ -66,6 +66,16 @@ def test_grain_zero_leaves_only_the_mottle():
     assert np.array_equal(got, want.astype(np.uint8))
 
 
+def test_sharp_widens_capillaries_only_where_their_width_rounds_up():
+    def ink(size, sharp):  # the blur keeps a mask's sum: it measures line width times length
+        return vessel_mask(np.random.default_rng(2), size, 1, 16, 1.0, sharp).sum()
+
+    # capillaries are size / 512 texels wide, 1.4x that when sharp; the line width rounds to whole texels
+    assert np.isclose(ink(512, 1.0), ink(512, 0.0), rtol=1e-5)  # 1.4 rounds to 1, as 1 does: the same lines
+    assert 1.5 < ink(640, 1.0) / ink(640, 0.0) < 2.0  # 1.25 -> 1 texel, 1.75 -> 2: the capillaries (most of the
+    # ink beside one larger tree, where they overlap it or each other) double in width
+
+
 def test_sharp_vessels_have_crisper_edges_and_violet_patches_turn_blue():
     import cv2 as cv
     from dataclasses import replace
