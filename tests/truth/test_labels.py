@@ -1,4 +1,4 @@
-"""Difficulty post-processing on hand-made label sequences."""
+"""Difficulty post-processing on hand-made label sequences; occlusion reasons and where keypoints are drawn."""
 
 from synthsurg.format.gt_exact import KeypointFrame
 from synthsurg.truth.labels import mark_difficult, short_gaps
@@ -62,3 +62,37 @@ def test_occlusion_reasons_name_what_occludes_and_map_to_event_types():
     clear = label_frame(state, point, world.tissue.faces, rect, rig.width_px, rig.height_px, TruthSpec(),
                         lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1)), None, ("tool", "suture"))[0]
     assert clear.visible and "occluded" not in clear.reasons
+
+
+def test_keypoints_come_from_the_middle_of_the_view_unless_anywhere():
+    """choose_keypoints draws from faces whose centre projects within 0.2 width and 0.25 height of the
+    view's middle; with central=False from anywhere in the view (a redraw's last resort)."""
+    import numpy as np
+
+    from synthsurg.format.rectify import stereo_rectify
+    from synthsurg.spec import TruthSpec
+    from synthsurg.truth.keypoints import to_rectified
+    from synthsurg.truth.labels import choose_keypoints
+    from synthsurg.world.timeline import build_world
+    from tests.conftest import tiny_spec
+
+    world = build_world(tiny_spec(tools={"passes_per_min": 0}), 0, 0)
+    rig, state, faces = world.rig, world.state(0), world.tissue.faces
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    w, h = rig.width_px, rig.height_px
+    part = world.tissue.face_part() if len(world.tissue.parts) > 1 else None
+
+    def offsets(central):  # the chosen faces' centres in the left view, as fractions of the view from its middle
+        out = []
+        for k in range(12):
+            p = choose_keypoints(state, faces, world.tissue.uv, [m.albedo for m in world.maps], part, rect, w, h,
+                                 TruthSpec(), lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1)), 1,
+                                 np.random.default_rng(k), central=central)[0]
+            _, uv, _, _ = to_rectified(state.tissue_mm[faces[p.face]].mean(axis=0, keepdims=True),
+                                       state.world_from_left, rect)
+            out.append(np.abs(uv[0] - [w / 2, h / 2]) / [w, h])
+        return np.array(out)
+
+    mid, anywhere = offsets(True), offsets(False)
+    assert np.all(mid < [0.2, 0.25])
+    assert np.mean(np.any(anywhere >= [0.2, 0.25], axis=1)) > 0.25 and np.all(anywhere < 0.5)  # the middle: 20 %
