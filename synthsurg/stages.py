@@ -29,8 +29,8 @@ from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import World, build_world
 from synthsurg.writers import VIDEO_NAME, DenseSink, VideoSink, write_truth
 
-NEAR_DRAWS = 8  # keypoint draws in the middle of the view, where the instruments are aimed (the smoke is redrawn
-MAX_DRAWS = 16  # too from the third on); then anywhere in the view, before the video fails
+NEAR_DRAWS = 8  # keypoint draws in the middle of the view, where the instruments are aimed
+MAX_DRAWS = 16  # draws in all (the later ones anywhere in the view; the smoke is redrawn from the third on)
 
 
 class Unscorable(Exception):
@@ -112,11 +112,12 @@ def scorable(keypoints: list[KeypointTruth], need: int) -> bool:
 
 def labels_only(world: World, renderer, truth: VideoTruth) -> list[KeypointTruth]:
     """The finished keypoint truth of every frame, without rendering: the labels need only the ray casts
-    (the renderer's state, not its images), so this costs a small part of a render."""
+    (the renderer's geometry, not its images). Leaves the renderer at frame 0, where _frames starts."""
     for f in range(world.n_frames):
         state = world.state(f)
         renderer.update(state)
         truth.label(state, renderer.first_hits)
+    renderer.update(world.state(0))
     return truth.finish()[0]
 
 

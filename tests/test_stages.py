@@ -8,7 +8,7 @@ import pytest
 from synthsurg.errors import InputError
 from synthsurg.format.rules import anchors, subsequence_lengths
 from synthsurg.format.surgt import read_gt
-from synthsurg.stages import render_video
+from synthsurg.stages import _frames, labels_only, render_video
 from tests.conftest import tiny_spec
 
 
@@ -37,6 +37,38 @@ def test_every_smoky_video_has_an_anchor_followed_by_half_the_video(tmp_path):
 
 
 def test_a_video_that_cannot_be_scored_fails_with_one_line(tmp_path):
+    calls: list[int] = []
     with pytest.raises(InputError, match=r"video case_1_1: no keypoint with an anchor and 3 clear frames after it in 16 draws"):
-        render_video(smoky(1.0, n_frames=6, difficult_smoke=0.0), 0, 0, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb")
+        render_video(smoky(1.0, n_frames=6, difficult_smoke=0.0), 0, 0, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb",
+                     on_frames=calls.append)
+    assert calls == [1] * 6 + [-6]  # the first draw is rendered; the 15 redraws fail on their labels alone
     assert not list(tmp_path.iterdir())  # nothing left behind, not even a partial folder
+
+
+def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
+    """labels_only gives exactly the truth the frame loop then gives for the same keypoint, with the tissue
+    rising and falling 20 mm a second (so labels cast against another frame's geometry would differ)."""
+    from synthsurg.format.rectify import stereo_rectify
+    from synthsurg.render.optics import Endoscope
+    from synthsurg.render.renderer import MitsubaRenderer
+    from synthsurg.rng import child_rng
+    from synthsurg.truth.video_truth import VideoTruth, pick_points
+    from synthsurg.world.rig import ideal_view
+    from synthsurg.world.timeline import build_world
+
+    spec = tiny_spec(video={"width_px": 96, "height_px": 64, "n_frames": 10}, tissue={"grid": 32, "texture_px": 128},
+                     motion={"breathing_mm": (20.0, 20.0), "breathing_hz": (1.0, 1.0)})
+    world = build_world(spec, 0, 0)
+    rig = world.rig
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in ((rig.k_left, rig.d_left),
+                                                                          (rig.k_right, rig.d_right)))
+    renderer = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    renderer.update(world.state(0))
+    points = pick_points(world, world.state(0), rect, renderer.first_hits, 1, 0, 0, 0)
+    alone = labels_only(world, renderer, VideoTruth(world, rect, points, 0, None))
+    endoscope = Endoscope(spec.optics, views, spec.video.stack, rig.width_px, rig.height_px, spec.video.fps_hz,
+                          lambda f: child_rng(0, "noise", f), 0)
+    rendered, _ = _frames(world, renderer, rect, VideoTruth(world, rect, points, 0, None), endoscope, tmp_path, False,
+                          lambda n: None)
+    assert alone == rendered

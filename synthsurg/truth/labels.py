@@ -138,12 +138,13 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
 
     x_face = state.tissue_mm[faces].mean(axis=1)
     _, uv_l, _, front = to_rectified(x_face, state.world_from_left, rect)
-    # near where the camera looks, which is where the instruments work
-    central = front & (np.abs(uv_l[:, 0] - width_px / 2) < (0.2 if central else 0.5) * width_px) & \
-        (np.abs(uv_l[:, 1] - height_px / 2) < (0.25 if central else 0.5) * height_px)
-    pool = np.flatnonzero(central)
+    # near where the camera looks, which is where the instruments work (or anywhere in the view)
+    half_w, half_h = (0.2, 0.25) if central else (0.5, 0.5)
+    in_view = front & (np.abs(uv_l[:, 0] - width_px / 2) < half_w * width_px) & \
+        (np.abs(uv_l[:, 1] - height_px / 2) < half_h * height_px)
+    pool = np.flatnonzero(in_view)
     if near_mm is not None:
-        close = np.flatnonzero(central & (np.linalg.norm(x_face[:, :2] - near_mm[:2], axis=1) < near_radius_mm))
+        close = np.flatnonzero(in_view & (np.linalg.norm(x_face[:, :2] - near_mm[:2], axis=1) < near_radius_mm))
         pool = close if len(close) >= 4 * n else pool
     if len(pool) == 0:
         return []

@@ -41,8 +41,8 @@ class Bleed:
 
 def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, surface_z, rng: np.random.Generator
                   ) -> tuple[Bleed, ...]:
-    """Sources starting at random times, within spec.offset_mm of the target; surface_z(x, y) gives the
-    rest height, whose slope sets which way a pool runs."""
+    """Sources starting at random times, within spec.offset_mm of the target; surface_z(x, y) (of arrays)
+    gives the rest height, whose slope sets which way a pool runs."""
     def source() -> tuple[float, float]:
         r, a = uniform(rng, spec.offset_mm), rng.uniform(0, 2 * np.pi)
         return float(target_mm[0] + r * np.cos(a)), float(target_mm[1] + r * np.sin(a))
@@ -51,7 +51,7 @@ def sample_bleeds(spec: BloodSpec, duration_s: float, target_mm: np.ndarray, sur
     for _ in range(int(rng.poisson(np.mean(spec.bleeds_per_min) * duration_s / 60))):
         x, y = source()
         slope = rest_slope(x, y, 1.0, surface_z)
-        down = -slope / np.linalg.norm(slope) if np.linalg.norm(slope) > 1e-9 else np.array([1.0, 0.0])
+        down = -slope / np.linalg.norm(slope) if np.linalg.norm(slope) > 0.5e-9 else np.array([1.0, 0.0])
         start, rate, radius, stretch = (rng.uniform(0, duration_s), uniform(rng, spec.rate_mm2_s),
                                         uniform(rng, spec.max_radius_mm), uniform(rng, spec.stretch))
         grown_s = np.pi * stretch * radius ** 2 / rate
