@@ -96,8 +96,6 @@ class OrgansSpec:
     fat: int = _f(0, 0, 12, "clusters of fat lobules (yellow, less glossy)")
     fat_lobules: int = _f(9, 1, 40, "lobules per cluster")
     fat_radius_mm: Range = _f((3.0, 6.0), 0.5, 50)
-    fat_squash: float = _f(0.55, 0.1, 2, "a fat lobule's height over its radius (it stands 1.3 times that over what "
-                           "lies below)")
     fascia: int = _f(0, 0, 6, "thin whitish sheets of fascia/peritoneum with fine vessels, draped over what lies below")
     fascia_radius_mm: Range = _f((12.0, 25.0), 1, 200)
     fascia_opacity: Range = _f((0.5, 0.9), 0, 1, "a fascia sheet's opacity in its middle (per sheet); below 1 it "

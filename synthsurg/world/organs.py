@@ -180,16 +180,17 @@ class Fat:
 
     centres_xy_mm: np.ndarray  # (n, 2)
     radii_mm: np.ndarray  # (n,)
-    squash: float = 0.55  # a lobule's height over its horizontal radius
+
+    SQUASH = 0.55  # height over horizontal radius
 
     def centres_z(self, below) -> np.ndarray:
-        return below(self.centres_xy_mm[:, 0], self.centres_xy_mm[:, 1]) + 0.3 * self.squash * self.radii_mm
+        return below(self.centres_xy_mm[:, 0], self.centres_xy_mm[:, 1]) + 0.3 * self.SQUASH * self.radii_mm
 
     def top(self, x, y, below):
         """Height of the highest lobule at (x, y) (NaN where none covers)."""
         c, r, cz = self.centres_xy_mm, self.radii_mm, self.centres_z(below)
         d2 = ((x[:, None] - c[None, :, 0]) ** 2 + (y[:, None] - c[None, :, 1]) ** 2) / r[None, :] ** 2
-        h = cz[None, :] + self.squash * r[None, :] * np.sqrt(np.maximum(1 - d2, 0))
+        h = cz[None, :] + self.SQUASH * r[None, :] * np.sqrt(np.maximum(1 - d2, 0))
         h[d2 >= 1] = -np.inf
         out = h.max(axis=1)
         return np.where(np.isfinite(out), out, np.nan)
@@ -200,7 +201,7 @@ class Fat:
         unit = trimesh.creation.icosphere(subdivisions=2)
         uv, uf = np.asarray(unit.vertices, np.float64), np.asarray(unit.faces, np.int64)
         cz = self.centres_z(below)
-        verts = [uv * np.array([r, r, self.squash * r]) + np.array([c[0], c[1], z])
+        verts = [uv * np.array([r, r, self.SQUASH * r]) + np.array([c[0], c[1], z])
                  for c, r, z in zip(self.centres_xy_mm, self.radii_mm, cz)]
         return np.concatenate(verts), np.concatenate([uf + k * len(uv) for k in range(len(verts))])
 
@@ -283,7 +284,7 @@ def sample_organs(spec: OrgansSpec, rng: np.random.Generator) -> list[tuple[str,
     for _ in range(spec.fat):
         c = place()
         n = spec.fat_lobules
-        out.append(("fat", Fat(c + rng.normal(0, 4.0, (n, 2)), rng.uniform(*spec.fat_radius_mm, n), spec.fat_squash)))
+        out.append(("fat", Fat(c + rng.normal(0, 4.0, (n, 2)), rng.uniform(*spec.fat_radius_mm, n))))
     for _ in range(spec.fascia):
         a = uniform(rng, spec.fascia_radius_mm)
         centre, axes, angle = tuple(place()), (a, a * rng.uniform(0.4, 0.9)), rng.uniform(0, np.pi)

@@ -75,8 +75,6 @@ def test_fat_lobule_top_is_the_highest_lobule():
     # lobule centres at 0.3 * 0.55 * r over the bed, tops 0.55 * r over their centres
     assert np.isclose(top[0], 1.3 * 0.55 * 4)
     assert np.isclose(top[1], max(0.3 * 0.55 * 4 + 0.55 * 4 * np.sqrt(1 - 9 / 16), 1.3 * 0.55 * 2)) and np.isnan(top[2])
-    flatter = Fat(fat.centres_xy_mm, fat.radii_mm, squash=0.25).top(np.zeros(1), np.zeros(1), flat)
-    assert np.isclose(flatter[0], 1.3 * 0.25 * 4)  # its centre 0.3 * 0.25 * 4 over the bed, its top 0.25 * 4 over that
 
 
 def test_grid_height_is_bilinear():
