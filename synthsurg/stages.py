@@ -23,6 +23,7 @@ from synthsurg.format.surgt import VideoInfo
 from synthsurg.rng import child_rng
 from synthsurg.spec import SceneSpec
 from synthsurg.truth import dense
+from synthsurg.truth.keypoints import MaterialPoint
 from synthsurg.truth.video_truth import KeypointTruth, VideoTruth, image_motion_px, pick_points, smoke_seed, \
     track_points_for
 from synthsurg.world.rig import ideal_view
@@ -80,11 +81,7 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
     need = scored_frames_needed(spec)
     track_points = track_points_for(world, rect, n_tracks, seed, index, renderer.update, renderer.surface_hits)
     for attempt in range(MAX_DRAWS):
-        smoke = smoke_seed(seed, index, attempt)
-        state = world.state(0)
-        renderer.update(state)
-        points = pick_points(world, state, rect, renderer.first_hits, n_keypoints, seed, index, smoke, attempt,
-                             anywhere=attempt >= NEAR_DRAWS)
+        points, smoke = draw(world, renderer, rect, n_keypoints, seed, index, attempt)
         if len(points) < n_keypoints:
             raise InputError(f"video {video_id}: found {len(points)} of {n_keypoints} keypoints on visible tissue in "
                              f"frame 0 (preset {spec.name}); try fewer --keypoints")
@@ -103,6 +100,16 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
             on_frames(-spec.video.n_frames)
     raise InputError(f"video {video_id}: no keypoint with an anchor and {need} clear frames after it in "
                      f"{MAX_DRAWS} draws (preset {spec.name}); try a longer video or a smaller truth.min_scored_fraction")
+
+
+def draw(world: World, renderer, rect: Rectification, n_keypoints: int, seed: int, index: int, attempt: int
+         ) -> tuple[list[MaterialPoint], int]:
+    """Draw number `attempt` of a video: its keypoints and its smoke's seed (leaves the renderer at frame 0)."""
+    smoke = smoke_seed(seed, index, attempt)
+    state = world.state(0)
+    renderer.update(state)
+    return pick_points(world, state, rect, renderer.first_hits, n_keypoints, seed, index, smoke, attempt,
+                       anywhere=attempt >= NEAR_DRAWS), smoke
 
 
 def scorable(keypoints: list[KeypointTruth], need: int) -> bool:
