@@ -28,10 +28,9 @@ from synthsurg.truth.video_truth import VideoTruth
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import build_world
 
+from presets_vs_paper import MATCH  # each preset's SurgT case (this folder is on the path of its scripts)
+
 STATS = ("vel_2d_px_per_frame", "vel_3d_mm_per_frame", "distance_range_mm", "ignore_pct", "discontinuities")
-MATCH = {"rigid-cadaver": ("test", "case_1"), "handheld-abdomen": ("test", "case_5"),
-         "beating-heart": ("test", "case_4"), "nephrectomy-lowres": ("validation", "case_3"),
-         "kidney-probe": ("validation", "case_2")}
 
 
 def video_geometry(spec, seed: int, index: int) -> tuple[dict, int]:

@@ -8,7 +8,7 @@ import pytest
 from synthsurg.errors import InputError
 from synthsurg.format.rules import anchors, subsequence_lengths
 from synthsurg.format.surgt import read_gt
-from synthsurg.stages import _frames, labels_only, render_video
+from synthsurg.stages import _frames, draw, labels_only, render_video
 from tests.conftest import tiny_spec
 
 
@@ -52,7 +52,7 @@ def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
     from synthsurg.render.optics import Endoscope
     from synthsurg.render.renderer import MitsubaRenderer
     from synthsurg.rng import child_rng
-    from synthsurg.truth.video_truth import VideoTruth, pick_points
+    from synthsurg.truth.video_truth import VideoTruth
     from synthsurg.world.rig import ideal_view
     from synthsurg.world.timeline import build_world
 
@@ -64,8 +64,7 @@ def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
     views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in ((rig.k_left, rig.d_left),
                                                                           (rig.k_right, rig.d_right)))
     renderer = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
-    renderer.update(world.state(0))
-    points = pick_points(world, world.state(0), rect, renderer.first_hits, 1, 0, 0, 0)
+    points, _ = draw(world, renderer, rect, 1, 0, 0, 0)
     alone = labels_only(world, renderer, VideoTruth(world, rect, points, 0, None))
     endoscope = Endoscope(spec.optics, views, spec.video.stack, rig.width_px, rig.height_px, spec.video.fps_hz,
                           lambda f: child_rng(0, "noise", f), 0)

@@ -77,6 +77,7 @@ def downhill_course(source: tuple[float, float], length_mm: float, step_mm: floa
     step would not go down (the bottom of a hollow: blood pools there rather than rock across it)."""
     pts = [np.asarray(source, np.float64)]
     d = 0.5 * step_mm
+    z_here = surface_z(pts[0][:1], pts[0][1:])[0]
     for _ in range(int(length_mm / step_mm + 1e-9)):
         x, y = pts[-1]
         slope = rest_slope(x, y, d, surface_z)
@@ -84,9 +85,11 @@ def downhill_course(source: tuple[float, float], length_mm: float, step_mm: floa
         if norm < 1e-3:
             break
         nxt = pts[-1] - step_mm * slope / norm
-        if surface_z(nxt[:1], nxt[1:])[0] >= surface_z(pts[-1][:1], pts[-1][1:])[0]:
+        z_next = surface_z(nxt[:1], nxt[1:])[0]
+        if z_next >= z_here:
             break
         pts.append(nxt)
+        z_here = z_next
     return np.array(pts)
 
 
