@@ -31,6 +31,7 @@ KIND_ROUGHNESS = {"solid": (0.02, 0.12), "bowel": (0.03, 0.16), "fat": (0.15, 0.
 KIND_BUMP_MM = {"solid": 0.05, "bowel": 0.12, "fat": 0.15, "fascia": 0.08}
 BLOOD_REFLECTANCE = [0.50, 0.012, 0.015]  # linear RGB: fresh blood under the scope light, sRGB about (188, 28, 32)
 SENSORS = ("left", "right")
+BOTH = "both"  # the batch sensor of the two views
 CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
 
 
@@ -81,9 +82,11 @@ class MitsubaRenderer:
         scene = {"type": "scene", "integrator": {"type": "direct"},
                  "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
                            "cutoff_angle": light.cutoff_deg, "beam_width": 0.6 * light.cutoff_deg}}
-        for i, (name, view) in enumerate(zip(SENSORS, views)):
-            # distinct initial poses: load_dict makes equal dicts (an exactly rectified rig's) one object
-            scene[name] = self._sensor(view.k_render) | {"to_world": mi.ScalarTransform4f().translate([i, 0, 0])}
+        for name, view in zip(SENSORS, views):
+            scene[name] = mi.load_dict(self._sensor(view.k_render))
+        # both views side by side in one film: one render call (one trace of the scene's kernel) per frame
+        scene[BOTH] = mi.load_dict({"type": "batch", **{name: scene[name] for name in SENSORS},
+                                    "film": self._film(2 * self.width_px), "sampler": self._sampler()})
         blood = self._blood_weight()
         materials = {}  # parts of one kind and texture share one material (its bitmaps loaded once)
         keys = []
@@ -126,6 +129,7 @@ class MitsubaRenderer:
             scene[tool_key(i)] = m
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
+        self._both = [s.id() for s in self.scene.sensors()].index(BOTH)
         self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i in range(len(tissue.parts))]
         self._face_offsets = np.array([p.first_face for p in tissue.parts], np.int64)
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
@@ -190,10 +194,14 @@ class MitsubaRenderer:
         ox, oy = principal_point_offset(k, w, h)
         return {"type": "perspective", "fov_axis": "x", "fov": float(np.degrees(2 * np.arctan(w / (2 * k[0, 0])))),
                 "principal_point_offset_x": float(ox), "principal_point_offset_y": float(oy),
-                "near_clip": 0.5, "far_clip": 1.0e5,
-                "film": {"type": "hdrfilm", "width": w, "height": h, "rfilter": {"type": "box"},
-                         "pixel_format": "rgb"},
-                "sampler": {"type": "independent", "sample_count": self.spp}}
+                "near_clip": 0.5, "far_clip": 1.0e5, "film": self._film(w), "sampler": self._sampler()}
+
+    def _film(self, width_px: int) -> dict:
+        return {"type": "hdrfilm", "width": width_px, "height": self.height_px, "rfilter": {"type": "box"},
+                "pixel_format": "rgb"}
+
+    def _sampler(self) -> dict:
+        return {"type": "independent", "sample_count": self.spp}
 
     def _upload(self, key: str, vertices_mm: np.ndarray) -> None:
         """A shape's vertices, only when they changed (a static organ, a parked tool): an unchanged shape
@@ -219,11 +227,16 @@ class MitsubaRenderer:
             self._blood = state.blood
         p.update()
 
+    def _render_both(self, seed: int):
+        """Both views in one render call: the batch sensor's film, the left view then the right side by side."""
+        return self.mi.render(self.scene, sensor=self._both, spp=self.spp, seed=seed)
+
+    def _split(self, img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.ascontiguousarray(img[:, :self.width_px]), np.ascontiguousarray(img[:, self.width_px:])
+
     def render(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Linear RGB float32 (H, W, 3) for the left and right ideal views."""
-        mi = self.mi
-        return tuple(np.array(mi.render(self.scene, sensor=i, spp=self.spp, seed=2 * seed + i))
-                     for i in range(2))  # type: ignore[return-value]
+        return self._split(np.array(self._render_both(seed)))
 
     def render_srgb8(self, seed: int, exposure: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """The same renders tone-mapped to sRGB uint8 (H, W, 3), RGB; clipped as a sensor saturates.
@@ -233,21 +246,19 @@ class MitsubaRenderer:
         """
         import drjit as dr
 
-        mi = self.mi
-        out = []
-        for i in range(2):
-            x = dr.clip(mi.render(self.scene, sensor=i, spp=self.spp, seed=2 * seed + i) * exposure, 0.0, 1.0)
-            srgb = dr.select(x <= 0.0031308, 12.92 * x, 1.055 * dr.power(x, 1 / 2.4) - 0.055)
-            out.append(np.array(mi.TensorXu8(srgb * 255 + 0.5)))
-        return tuple(out)  # type: ignore[return-value]
+        x = dr.clip(self._render_both(seed) * exposure, 0.0, 1.0)
+        srgb = dr.select(x <= 0.0031308, 12.92 * x, 1.055 * dr.power(x, 1 / 2.4) - 0.055)
+        return self._split(np.array(self.mi.TensorXu8(srgb * 255 + 0.5)))
 
-    def render_aov(self, view: int, spp: int = 4, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """Per-pixel mean world position (H, W, 3) of the ideal view, and what the pixel shows, coded as in
-        first_hits (0 tissue, i + 1 tool i, -1 nothing; -2 where its samples saw different shapes)."""
+    def render_aov(self, view: int | str, spp: int = 4, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Per-pixel mean world position (H, W, 3) of the ideal view (0, 1, or BOTH: the (H, 2W) film of the
+        frames' render call), and what the pixel shows, coded as in first_hits (0 tissue, i + 1 tool i,
+        -1 nothing; -2 where its samples saw different shapes)."""
         import drjit as dr
 
         mi = self.mi
-        img = np.array(mi.render(self.scene, sensor=view, integrator=self.aov, spp=spp, seed=seed))
+        sensor = self._both if view == BOTH else view
+        img = np.array(mi.render(self.scene, sensor=sensor, integrator=self.aov, spp=spp, seed=seed))
         # the AOV holds each shape's registry id (0 on a miss), averaged over the pixel's samples
         raw = img[..., 3]
         codes = np.full(raw.shape, -2, np.int64)

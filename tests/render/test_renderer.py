@@ -9,7 +9,7 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.render.renderer import MitsubaRenderer
+from synthsurg.render.renderer import BOTH, MitsubaRenderer
 from synthsurg.spec import TruthSpec
 from synthsurg.format.rectify import stereo_rectify
 from synthsurg.truth.keypoints import MaterialPoint, positions, to_rectified
@@ -148,24 +148,47 @@ def test_raw_frame_remap_points_at_the_projection(scene):
     assert np.all(what == 0) and np.abs(back.reshape(-1, 2) - raw).max() < 0.05  # raw pixels
 
 
-def test_aov_positions_project_to_pixel_centres(scene):
-    world, views, rect, renderer = scene
-    state = world.state(0)
-    renderer.update(state)
-    pos, shape = renderer.render_aov(0, spp=16)
-    h, w = shape.shape
+def assert_at_pixel_centres(pos, on_tissue, world_from_cam, k):
+    """Each pixel's mean tissue position projects to that pixel's centre (OpenCV convention)."""
+    h, w = on_tissue.shape
     jj, ii = np.meshgrid(np.arange(w), np.arange(h))
-    ok = shape.ravel() == 0
+    ok = on_tissue.ravel()
     p = pos.reshape(-1, 3)[ok]
-    cam = np.linalg.inv(state.world_from_left)
+    cam = np.linalg.inv(world_from_cam)
     xc = p @ cam[:3, :3].T + cam[:3, 3]
-    k = views[0].k_render
     u = k[0, 0] * xc[:, 0] / xc[:, 2] + k[0, 2]
     v = k[1, 1] * xc[:, 1] / xc[:, 2] + k[1, 2]
     du, dv = u - jj.ravel()[ok], v - ii.ravel()[ok]
     assert ok.mean() > 0.5
     assert abs(du.mean()) < 0.02 and abs(dv.mean()) < 0.02  # a convention slip would show as 0.5
     assert np.abs(du).max() < 0.6 and np.abs(dv).max() < 0.6  # each mean position lies in its own pixel
+
+
+@pytest.mark.parametrize("view", [0, 1])
+def test_aov_positions_project_to_pixel_centres(scene, view):
+    world, views, rect, renderer = scene
+    state = world.state(0)
+    renderer.update(state)
+    pos, shape = renderer.render_aov(view, spp=16)
+    assert_at_pixel_centres(pos, shape == 0, (state.world_from_left, state.world_from_right)[view],
+                            views[view].k_render)
+
+
+def test_one_render_call_shows_both_views_side_by_side(organ_scene):
+    """The colour frames come from one batch sensor over both views (one render call a frame): its film's
+    left half is the left view and its right half the right view, pixel for pixel, as the AOV of that very
+    sensor shows (a swapped or shifted half fails)."""
+    world, views, _, renderer = organ_scene
+    state = world.state(0)
+    renderer.update(state)
+    pos, shape = renderer.render_aov(BOTH, spp=16)
+    w = renderer.width_px
+    assert shape.shape == (renderer.height_px, 2 * w)
+    for view, pose in enumerate((state.world_from_left, state.world_from_right)):
+        half = slice(view * w, (view + 1) * w)
+        assert_at_pixel_centres(pos[:, half], shape[:, half] == 0, pose, views[view].k_render)
+    left, right = renderer.render(0)
+    assert left.shape == right.shape == (renderer.height_px, w, 3) and left.flags.c_contiguous
 
 
 def test_tool_covering_the_keypoint_pixel_means_not_visible():
