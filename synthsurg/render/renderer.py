@@ -31,6 +31,9 @@ KIND_ROUGHNESS = {"solid": (0.02, 0.12), "bowel": (0.03, 0.16), "fat": (0.15, 0.
 KIND_BUMP_MM = {"solid": 0.05, "bowel": 0.12, "fat": 0.15, "fascia": 0.08}
 BLOOD_REFLECTANCE = [0.50, 0.012, 0.015]  # linear RGB: fresh blood under the scope light, sRGB about (188, 28, 32)
 SENSORS = ("left", "right")
+# direct lighting by emitter sampling alone: the scope's spot light is a delta light, which a BSDF-sampled ray
+# never hits, so BSDF samples add nothing to the image but their cost (a second ray and the BSDF's sampling)
+FRAME_INTEGRATOR = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
 BOTH = "both"  # the batch sensor of the two views
 CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
 
@@ -79,7 +82,7 @@ class MitsubaRenderer:
                 else tm.uv  # its part's texel in PART_RGB, or its own texture's coordinates
             self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, uv)
         light = world.spec.light
-        scene = {"type": "scene", "integrator": {"type": "direct"},
+        scene = {"type": "scene", "integrator": FRAME_INTEGRATOR,
                  "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
                            "cutoff_angle": light.cutoff_deg, "beam_width": 0.6 * light.cutoff_deg}}
         for name, view in zip(SENSORS, views):
@@ -113,20 +116,22 @@ class MitsubaRenderer:
             return {"type": "bitmap", "bitmap": mi.Bitmap(img if img.ndim == 3 else img[..., None]), "raw": True,
                     "filter_type": "nearest"}
 
+        tool_bsdfs = {}  # one instance per look, shared by the tools: each instance costs every render call's trace
         for i, tm in enumerate(world.tool_meshes):
-            m = self._meshes[tool_key(i)]
-            if tm.kind == GAUZE:  # cotton: diffuse, both faces, a woven and blood-soaked texture
-                m.set_bsdf(mi.load_dict({"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {
-                    "type": "bitmap", "bitmap": mi.Bitmap(gauze_albedo()), "raw": False}}}))
-                scene[tool_key(i)] = m
-                continue
-            # steel, black insulation and plastic, per part: rough enough that the scope light alone shows the
-            # shape, the shaft smooth enough for a specular line along it; darker than tissue, since it comes
-            # 3-10x closer to the light
-            m.set_bsdf(mi.load_dict({"type": "principled", "base_color": per_part(PART_RGB),
-                                     "roughness": per_part(PART_ROUGHNESS), "metallic": per_part(PART_METALLIC),
-                                     "specular": 0.5}))
-            scene[tool_key(i)] = m
+            look = "gauze" if tm.kind == GAUZE else "instrument"
+            if look not in tool_bsdfs:
+                if look == "gauze":  # cotton: diffuse, both faces, a woven and blood-soaked texture
+                    bsdf = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {
+                        "type": "bitmap", "bitmap": mi.Bitmap(gauze_albedo()), "raw": False}}}
+                else:
+                    # steel, black insulation and plastic, per part: rough enough that the scope light alone shows
+                    # the shape, the shaft smooth enough for a specular line along it; darker than tissue, since
+                    # it comes 3-10x closer to the light
+                    bsdf = {"type": "principled", "base_color": per_part(PART_RGB), "roughness": per_part(PART_ROUGHNESS),
+                            "metallic": per_part(PART_METALLIC), "specular": 0.5}
+                tool_bsdfs[look] = mi.load_dict(bsdf)
+            self._meshes[tool_key(i)].set_bsdf(tool_bsdfs[look])
+            scene[tool_key(i)] = self._meshes[tool_key(i)]
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
         self._both = [s.id() for s in self.scene.sensors()].index(BOTH)

@@ -191,6 +191,21 @@ def test_one_render_call_shows_both_views_side_by_side(organ_scene):
     assert left.shape == right.shape == (renderer.height_px, w, 3) and left.flags.c_contiguous
 
 
+def test_frames_skip_bsdf_samples_without_changing_the_image(organ_scene):
+    """The frames' direct integrator draws no BSDF samples: lit by the delta spot light alone, a BSDF-sampled ray
+    never reaches a light, so the image is the default direct integrator's (emitter and BSDF samples), the
+    same samples to float rounding (an area light or an environment would break this)."""
+    world, _, _, renderer = organ_scene
+    renderer.update(world.state(0))
+    mi = renderer.mi
+    both = [s.id() for s in renderer.scene.sensors()].index(BOTH)
+    full = np.array(mi.render(renderer.scene, sensor=both, integrator=mi.load_dict({"type": "direct"}),
+                              spp=renderer.spp, seed=0))
+    fast = np.concatenate(renderer.render(0), axis=1)
+    assert fast.mean() > 0.02
+    assert np.abs(fast - full).max() < 1e-4
+
+
 def test_tool_covering_the_keypoint_pixel_means_not_visible():
     spec = tiny_spec(tools={"passes_per_min": 1, "kind": "probe", "shaft_radius_mm": 6.0, "pass_s": [0.96, 0.96],
                             "height_mm": [2.0, 2.0], "touch_fraction": 0.0},
