@@ -1,6 +1,6 @@
 """Generator throughput and overhead: stereo frames per second of the whole pipeline, and its time
-over the pure Mitsuba time (params.update, which rebuilds the BVH, plus the two renders) of the
-same frames, measured in the same run.
+over the pure Mitsuba time (params.update, which rebuilds the BVH, plus the frame's render call)
+of the same frames, measured in the same run.
 
     python benchmarks/render_speed.py [--preset default] [--frames 40] [--resolutions 640x512 1280x1024]
 

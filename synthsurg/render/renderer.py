@@ -6,7 +6,10 @@ camera/light transforms through mi.traverse() + params.update(); it never reload
 
 Camera model: a Mitsuba perspective sensor per view, set up as the ideal pinhole K_render of
 world.rig / rig.ideal_view. Mitsuba puts pixel i's centre at i + 0.5, OpenCV at i, so the
-principal point offset is ((W/2 - 0.5) - cx) / W (and likewise for y).
+principal point offset is ((W/2 - 0.5) - cx) / W (and likewise for y). A frame is one render call: a
+`batch` sensor over the two views' sensors fills a (H, 2W) film, left then right, since each call's
+tracing of the scene's kernel costs as much as its execution at our sizes. Rays and AOVs use the views'
+own sensors (scene.sensors()[0] and [1]), the very objects the batch renders through.
 """
 
 from __future__ import annotations
@@ -85,9 +88,9 @@ class MitsubaRenderer:
         scene = {"type": "scene", "integrator": FRAME_INTEGRATOR,
                  "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
                            "cutoff_angle": light.cutoff_deg, "beam_width": 0.6 * light.cutoff_deg}}
-        for name, view in zip(SENSORS, views):
+        for name, view in zip(SENSORS, views):  # one by one: load_dict makes equal dicts (a rectified rig's) one object
             scene[name] = mi.load_dict(self._sensor(view.k_render))
-        # both views side by side in one film: one render call (one trace of the scene's kernel) per frame
+        # both views side by side in one film (exactly 2W wide: the batch resizes its children's films to its share)
         scene[BOTH] = mi.load_dict({"type": "batch", **{name: scene[name] for name in SENSORS},
                                     "film": self._film(2 * self.width_px), "sampler": self._sampler()})
         blood = self._blood_weight()

@@ -187,8 +187,10 @@ def test_one_render_call_shows_both_views_side_by_side(organ_scene):
     for view, pose in enumerate((state.world_from_left, state.world_from_right)):
         half = slice(view * w, (view + 1) * w)
         assert_at_pixel_centres(pos[:, half], shape[:, half] == 0, pose, views[view].k_render)
+    both = [s.id() for s in renderer.scene.sensors()].index(BOTH)
+    film = np.array(renderer.mi.render(renderer.scene, sensor=both, spp=renderer.spp, seed=0))
     left, right = renderer.render(0)
-    assert left.shape == right.shape == (renderer.height_px, w, 3) and left.flags.c_contiguous
+    assert np.array_equal(left, film[:, :w]) and np.array_equal(right, film[:, w:]) and left.flags.c_contiguous
 
 
 def test_frames_skip_bsdf_samples_without_changing_the_image(organ_scene):
