@@ -250,11 +250,12 @@ class MitsubaRenderer:
         """The same renders tone-mapped to sRGB uint8 (H, W, 3), RGB; clipped as a sensor saturates.
 
         The sRGB curve runs in drjit on the render's own buffer (fused, on all cores) and only
-        bytes come back, which is cheaper than the float image plus a numpy pass.
+        bytes come back, which is cheaper than the float image plus a numpy pass. The exposure goes in as an
+        opaque value: as a literal, each new auto-exposure value would compile the tone curve's kernel again.
         """
         import drjit as dr
 
-        x = dr.clip(self._render_both(seed) * exposure, 0.0, 1.0)
+        x = dr.clip(self._render_both(seed) * dr.opaque(self.mi.Float, exposure), 0.0, 1.0)
         srgb = dr.select(x <= 0.0031308, 12.92 * x, 1.055 * dr.power(x, 1 / 2.4) - 0.055)
         return self._split(np.array(self.mi.TensorXu8(srgb * 255 + 0.5)))
 
