@@ -130,8 +130,9 @@ class MitsubaRenderer:
                     # steel, black insulation and plastic, per part: rough enough that the scope light alone shows
                     # the shape, the shaft smooth enough for a specular line along it; darker than tissue, since
                     # it comes 3-10x closer to the light
-                    bsdf = {"type": "principled", "base_color": per_part(PART_RGB), "roughness": per_part(PART_ROUGHNESS),
-                            "metallic": per_part(PART_METALLIC), "specular": 0.5}
+                    bsdf = {"type": "principled", "base_color": per_part(PART_RGB),
+                            "roughness": per_part(PART_ROUGHNESS), "metallic": per_part(PART_METALLIC),
+                            "specular": 0.5}
                 tool_bsdfs[look] = mi.load_dict(bsdf)
             self._meshes[tool_key(i)].set_bsdf(tool_bsdfs[look])
             scene[tool_key(i)] = self._meshes[tool_key(i)]
