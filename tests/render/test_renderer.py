@@ -174,6 +174,11 @@ def test_aov_positions_project_to_pixel_centres(scene, view):
                             views[view].k_render)
 
 
+def both_sensor(renderer) -> int:
+    """The scene's index of the batch sensor that renders the frames."""
+    return [s.id() for s in renderer.scene.sensors()].index(BOTH)
+
+
 def test_one_render_call_shows_both_views_side_by_side(organ_scene):
     """The colour frames come from one batch sensor over both views (one render call a frame): its film's
     left half is the left view and its right half the right view, pixel for pixel, as the AOV of that very
@@ -187,7 +192,7 @@ def test_one_render_call_shows_both_views_side_by_side(organ_scene):
     for view, pose in enumerate((state.world_from_left, state.world_from_right)):
         half = slice(view * w, (view + 1) * w)
         assert_at_pixel_centres(pos[:, half], shape[:, half] == 0, pose, views[view].k_render)
-    both = [s.id() for s in renderer.scene.sensors()].index(BOTH)
+    both = both_sensor(renderer)
     film = np.array(renderer.mi.render(renderer.scene, sensor=both, spp=renderer.spp, seed=0))
     left, right = renderer.render(0)
     assert np.array_equal(left, film[:, :w]) and np.array_equal(right, film[:, w:]) and left.flags.c_contiguous
@@ -200,7 +205,7 @@ def test_frames_skip_bsdf_samples_without_changing_the_image(organ_scene):
     world, _, _, renderer = organ_scene
     renderer.update(world.state(0))
     mi = renderer.mi
-    both = [s.id() for s in renderer.scene.sensors()].index(BOTH)
+    both = both_sensor(renderer)
     full = np.array(mi.render(renderer.scene, sensor=both, integrator=mi.load_dict({"type": "direct"}),
                               spp=renderer.spp, seed=0))
     fast = np.concatenate(renderer.render(0), axis=1)
