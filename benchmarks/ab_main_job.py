@@ -1,8 +1,9 @@
 """The main job's speed and memory against an earlier commit, side by side in one run: a small main job
-(`generate.py --n N --frames F --videos-per-case 1`, mixed preset: N cases) in a checkout of --base and in this tree, alternating,
---rounds times. Prints each run's wall time and peak memory (the child's max RSS) and the ratios.
+(`generate.py --n N --frames F --videos-per-case V`, mixed preset: N videos, V per case, each case its own preset of
+the mix) in a checkout of --base and in this tree, alternating, --rounds times. Prints each run's wall time and peak
+memory (the child's max RSS) and the ratios. The main job itself is `--n 50 --videos-per-case 4 --frames 200`.
 
-    python benchmarks/ab_main_job.py --base d368e52 [--n 4] [--frames 60] [--rounds 2] [--seed 0]
+    python benchmarks/ab_main_job.py --base d368e52 [--n 4] [--videos-per-case 1] [--frames 60] [--rounds 2] [--seed 0]
 
 Target: ratio of wall times (this tree / base) <= 1.0 within the rounds' spread.
 """
@@ -23,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def run_once(tree: Path, out: Path, args) -> tuple[float, float]:
     """Wall seconds and peak RSS (MB) of one main job in `tree`."""
     cmd = [sys.executable, "generate.py", "--n", str(args.n), "--frames", str(args.frames), "--seed", str(args.seed),
-           "--videos-per-case", "1", "--out", str(out)]  # one video per case: each its own preset of the mix
+           "--videos-per-case", str(args.videos_per_case), "--out", str(out)]
     env = dict(os.environ, PYTHONPATH=str(tree))
     with tempfile.TemporaryFile() as err:  # a file, not a pipe: a pipe nobody reads blocks the progress bar's writes
         t0 = time.perf_counter()
@@ -40,6 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--base", required=True, help="the git revision to compare with")
     ap.add_argument("--n", type=int, default=4)
+    ap.add_argument("--videos-per-case", type=int, default=1)
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
@@ -58,7 +60,8 @@ def main() -> None:
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], check=False)
     mean = {k: [sum(x[i] for x in v) / len(v) for i in range(2)] for k, v in rows.items()}
-    print(f"\n{args.n} mixed videos x {args.frames} frames, {args.rounds} rounds; base {args.base}")
+    print(f"\n{args.n} mixed videos ({args.videos_per_case} per case) x {args.frames} frames, {args.rounds} rounds; "
+          f"base {args.base}")
     print(f"wall: base {mean['base'][0]:.1f} s, this {mean['this'][0]:.1f} s, ratio {mean['this'][0] / mean['base'][0]:.3f}")
     print(f"peak: base {mean['base'][1]:.0f} MB, this {mean['this'][1]:.0f} MB, ratio {mean['this'][1] / mean['base'][1]:.3f}")
 

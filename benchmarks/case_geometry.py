@@ -22,7 +22,7 @@ import yaml
 from synthsurg.format.rectify import stereo_rectify
 from synthsurg.render.renderer import MitsubaRenderer
 from synthsurg.spec import load_preset
-from synthsurg.stages import MAX_DRAWS, draw, labels_only, scorable, scored_frames_needed
+from synthsurg.stages import MAX_DRAWS, draw, keep, labels_only, scorable, scored_frames_needed
 from synthsurg.surgt.stats import geometry_stats
 from synthsurg.truth.video_truth import VideoTruth
 from synthsurg.world.rig import ideal_view
@@ -45,7 +45,7 @@ def video_geometry(spec, seed: int, index: int) -> tuple[dict, int]:
         points, smoke = draw(world, renderer, rect, 1, seed, index, attempt)
         if not points:  # as generate.py: a failed video
             raise SystemExit(f"{spec.name} video {index}: no keypoint on visible tissue in frame 0")
-        keypoints = labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None))
+        keypoints = keep(spec, labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None)), 1)
         if scorable(keypoints, scored_frames_needed(spec)):
             return geometry_stats([kf.gt() for kf in keypoints[0].frames], rect.q), attempt
     raise SystemExit(f"{spec.name} video {index}: no scorable draw in {MAX_DRAWS}")

@@ -213,6 +213,8 @@ class TruthSpec:
                               "difficult (reason span): annotators mark spans; 0: per-frame truth")
     difficult_blood: float = _f(0.5, 0, 1, "blood coverage over the keypoint above which it is difficult (its texture "
                                 "is hidden)")
+    draw_candidates: int = _f(1, 1, 20, "keypoints drawn in frame 0 per one kept: the video labels them all and keeps "
+                              "those clear in the most frames, as an annotator picks points they can follow")
     min_scored_fraction: float = _f(0.5, 0, 1, "every keypoint has an anchor followed by a clear frame at least this "
                                     "share of the video later (else the keypoint, then the smoke, is redrawn), so every "
                                     "video can be scored")

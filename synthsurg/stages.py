@@ -24,8 +24,8 @@ from synthsurg.rng import child_rng
 from synthsurg.spec import SceneSpec
 from synthsurg.truth import dense
 from synthsurg.truth.keypoints import MaterialPoint
-from synthsurg.truth.video_truth import KeypointTruth, VideoTruth, image_motion_px, pick_points, smoke_seed, \
-    track_points_for
+from synthsurg.truth.video_truth import KeypointTruth, VideoTruth, image_motion_px, keep_followable, pick_points, \
+    smoke_seed, track_points_for
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import World, build_world
 from synthsurg.writers import VIDEO_NAME, DenseSink, VideoSink, write_truth
@@ -85,13 +85,15 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
         if len(points) < n_keypoints:
             raise InputError(f"video {video_id}: found {len(points)} of {n_keypoints} keypoints on visible tissue in "
                              f"frame 0 (preset {spec.name}); try fewer --keypoints")
-        if attempt and not scorable(labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None)), need):
+        if attempt and not scorable(keep(spec, labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None)),
+                                         n_keypoints), need):
             continue  # a redraw is first labelled on the ray casts alone, and rendered only if it can be scored
         truth = VideoTruth(world, rect, points, smoke, track_points)
         try:
             with atomic_folder(final) as folder:
                 keypoints, tracks = _frames(world, renderer, rect, truth, endoscope(smoke), folder, with_dense,
                                             on_frames)
+                keypoints = keep(spec, keypoints, n_keypoints)
                 if not scorable(keypoints, need):
                     raise Unscorable
                 write_truth(folder, video_id, keypoints, tracks, rig.calibration(), info)
@@ -104,12 +106,18 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
 
 def draw(world: World, renderer, rect: Rectification, n_keypoints: int, seed: int, index: int, attempt: int
          ) -> tuple[list[MaterialPoint], int]:
-    """Draw number `attempt` of a video: its keypoints and its smoke's seed (leaves the renderer at frame 0)."""
+    """Draw number `attempt` of a video: the candidates and reserves for its keypoints (pick_points) and its
+    smoke's seed (leaves the renderer at frame 0)."""
     smoke = smoke_seed(seed, index, attempt)
     state = world.state(0)
     renderer.update(state)
     return pick_points(world, state, rect, renderer.first_hits, n_keypoints, seed, index, smoke, attempt,
                        anywhere=attempt >= NEAR_DRAWS), smoke
+
+
+def keep(spec: SceneSpec, drawn: list[KeypointTruth], n_keypoints: int) -> list[KeypointTruth]:
+    """The n_keypoints a video keeps of its drawn ones (draw's candidates and reserves), labelled."""
+    return keep_followable(drawn, n_keypoints, scored_frames_needed(spec), n_keypoints * spec.truth.draw_candidates)
 
 
 def scorable(keypoints: list[KeypointTruth], need: int) -> bool:

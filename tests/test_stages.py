@@ -71,3 +71,66 @@ def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
     rendered, _ = _frames(world, renderer, rect, VideoTruth(world, rect, points, 0, None), endoscope, tmp_path, False,
                           lambda n: None)
     assert alone == rendered
+
+
+
+def panning(**truth):
+    """Fast long robotic moves: the keypoints leave the view, each at its own time."""
+    return tiny_spec(video={"width_px": 96, "height_px": 64, "n_frames": 24}, tissue={"grid": 32, "texture_px": 128},
+                     camera={"path": "robotic", "move_mm": (25.0, 30.0), "move_s": (0.3, 0.4), "hold_s": (0.0, 0.1),
+                             "wander_mm": 60.0}, tools={"passes_per_min": 0}, truth=truth)
+
+
+def drawn_and_labelled(spec, index: int):
+    """The points video `index` draws first, and their labels (ray casts alone)."""
+    from synthsurg.format.rectify import stereo_rectify
+    from synthsurg.render.renderer import MitsubaRenderer
+    from synthsurg.truth.video_truth import VideoTruth
+    from synthsurg.world.rig import ideal_view
+    from synthsurg.world.timeline import build_world
+
+    world = build_world(spec, 0, index)
+    rig = world.rig
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in ((rig.k_left, rig.d_left),
+                                                                          (rig.k_right, rig.d_right)))
+    renderer = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    points, smoke = draw(world, renderer, rect, 1, 0, index, 0)
+    return points, labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None))
+
+
+def written_point(folder):
+    from synthsurg.format.gt_exact import read_exact
+
+    exact = read_exact(folder / "gt_exact_0.csv")
+    return exact.face, exact.bary
+
+
+def test_of_several_candidates_the_video_keeps_the_one_clear_in_most_frames(tmp_path):
+    """truth.draw_candidates 3: the whole video labels the three candidates (and RESERVE more) and keeps the
+    candidate visible and not difficult in the most frames."""
+    from synthsurg.truth.video_truth import RESERVE
+
+    spec = panning(min_scored_fraction=0.2, draw_candidates=3)
+    points, labelled = drawn_and_labelled(spec, 0)
+    assert len(points) == 3 + RESERVE
+    clear = [sum(kf.visible and not kf.difficult for kf in kp.frames) for kp in labelled[:3]]
+    best = clear.index(max(clear))
+    assert best != 0 and labelled[best].longest_subsequence() >= 5, clear  # not what one candidate would keep
+    calls: list[int] = []
+    render_video(spec, 0, 0, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb", on_frames=calls.append)
+    assert written_point(tmp_path / "v") == (points[best].face, pytest.approx(points[best].bary))
+    assert calls == [1] * 24
+
+
+def test_a_reserve_keypoint_replaces_an_unscorable_one_without_a_second_render(tmp_path):
+    """One candidate that leaves the view too early to be scored (12 clear frames needed after its anchor):
+    the first reserve that can be scored is written, and the video is rendered once."""
+    spec = panning(min_scored_fraction=0.5)
+    points, labelled = drawn_and_labelled(spec, 3)
+    lengths = [kp.longest_subsequence() for kp in labelled]
+    assert lengths[0] < 12 <= lengths[1], lengths
+    calls: list[int] = []
+    render_video(spec, 0, 3, tmp_path / "v", "case_1_4", 1, "llvm_ad_rgb", on_frames=calls.append)
+    assert written_point(tmp_path / "v") == (points[1].face, pytest.approx(points[1].bary))
+    assert calls == [1] * 24  # no redraw

@@ -23,6 +23,9 @@ from synthsurg.truth.tracks import CANDIDATES, SAMPLE_EVERY_FRAMES, TrackPoints,
 from synthsurg.world.timeline import FrameState, World
 
 
+RESERVE = 1  # keypoints drawn and labelled per kept one beyond truth.draw_candidates, in case those cannot be scored
+
+
 def smoke_seed(seed: int, video: int, attempt: int = 0) -> int:
     """The seed of a video's smoke; a redraw (attempt > 0) draws other smoke."""
     keys = ("smoke",) if attempt < 2 else ("smoke", attempt)
@@ -47,21 +50,24 @@ def image_difficulty(labels: list[KeypointFrame], points: list[MaterialPoint], w
 
 def pick_points(world: World, state: FrameState, rect: Rectification, first_hits: FirstHits, n: int, seed: int,
                 video: int, smoke: int, attempt: int = 0, anywhere: bool = False) -> list[MaterialPoint]:
-    """n keypoints clearly visible in frame 0, clear of smoke and blood there unless those cover every
-    candidate, near the middle of the view and where the instruments are aimed (anywhere in the view if
-    `anywhere`); a redraw (attempt > 0) draws other candidates."""
+    """The candidates for n keypoints: n x truth.draw_candidates, then n x RESERVE more (the next best; fewer
+    where there is too little visible tissue, but at least n), clearly visible in frame 0, clear of smoke and
+    blood there unless those leave fewer than n, near the middle of the view and where the instruments are
+    aimed (anywhere in the view if `anywhere`); a redraw (attempt > 0) draws other candidates."""
     rig = world.rig
+    n_drawn = n * world.spec.truth.draw_candidates
     keys = ("keypoints",) if attempt == 0 else ("keypoints", attempt)
 
     def draw(more_difficulty):
         return choose_keypoints(state, world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
                                 world.tissue.face_part() if len(world.tissue.parts) > 1 else None, rect, rig.width_px,
-                                rig.height_px, world.spec.truth, first_hits, n, child_rng(seed, "video", video, *keys),
+                                rig.height_px, world.spec.truth, first_hits, n_drawn,
+                                child_rng(seed, "video", video, *keys),
                                 near_mm=world.target_mm if world.passes and not anywhere else None, central=not anywhere,
-                                more_difficulty=more_difficulty)
+                                more_difficulty=more_difficulty, reserve=n * RESERVE)
 
     points = draw(lambda labels, cands: image_difficulty(labels, cands, world, state.t_s, smoke))
-    return points if len(points) == n else draw(lambda labels, cands: labels)
+    return points if len(points) >= n else draw(lambda labels, cands: labels)
 
 
 def image_motion_px(labels: list[KeypointFrame], previous: list[KeypointFrame] | None) -> float:
@@ -84,6 +90,19 @@ class KeypointTruth:
     def longest_subsequence(self) -> int:
         """Frames from the first anchor to the last clear frame (0 without an anchor)."""
         return max(subsequence_lengths([kf.gt() for kf in self.frames], self.anchors), default=0)
+
+
+def keep_followable(keypoints: list[KeypointTruth], n: int, need: int, candidates: int) -> list[KeypointTruth]:
+    """The n of a video's drawn keypoints (pick_points': `candidates`, then reserves) that an annotator who
+    watched it would keep, in draw order: those that can be scored (an anchor followed by `need` frames)
+    first; of those the candidates visible and not difficult in the most frames, then the reserves in draw
+    order (each stands in for a candidate that cannot be scored, as a redraw would, without its render)."""
+    def rank(i: int) -> tuple:
+        kp, reserve = keypoints[i], i >= candidates
+        clear = 0 if reserve else sum(kf.visible and not kf.difficult for kf in kp.frames)
+        return kp.longest_subsequence() < need, reserve, -clear, i
+
+    return [keypoints[i] for i in sorted(sorted(range(len(keypoints)), key=rank)[:n])]
 
 
 class VideoTruth:
