@@ -193,7 +193,7 @@ class OpticsSpec:
     exposure_speed: float = _f(0.3, 0, 1, "AE: share of the error corrected per frame")
     smoke: float = _f(0.0, 0, 1, "density of a drifting haze (electrocautery smoke)")
     interlace: bool = _f(False, doc="odd rows from the previous frame, as an interlaced camera shows motion")
-    motion_blur_px: float = _f(0.0, 0, 1000, "image motion per frame (keypoints, tool tips) above which the "
+    motion_blur_px: float = _f(0.0, 0, 1000, "image motion per frame (every drawn keypoint, tool tips) above which the "
                                "frame is averaged over sub-frames of its exposure; 0: off")
     motion_blur_subframes: int = _f(4, 2, 32, "sub-frames per blurred frame")
     shutter: float = _f(0.5, 0.01, 1, "exposure as a share of the frame period")
@@ -213,8 +213,9 @@ class TruthSpec:
                               "difficult (reason span): annotators mark spans; 0: per-frame truth")
     difficult_blood: float = _f(0.5, 0, 1, "blood coverage over the keypoint above which it is difficult (its texture "
                                 "is hidden)")
-    draw_candidates: int = _f(1, 1, 20, "keypoints drawn in frame 0 per one kept: the video labels them all and keeps "
-                              "those clear in the most frames, as an annotator picks points they can follow")
+    draw_candidates: int = _f(1, 1, 20, "keypoints drawn in frame 0 per one kept: the video labels them all and keeps, "
+                              "of those that can be scored, the ones clear in the most frames, as an annotator "
+                              "picks points they can follow")
     min_scored_fraction: float = _f(0.5, 0, 1, "every keypoint has an anchor followed by a clear frame at least this "
                                     "share of the video later (else the keypoint, then the smoke, is redrawn), so every "
                                     "video can be scored")

@@ -2,8 +2,9 @@
 sinks (video, dense maps) fed per frame, all inside an atomic folder; then the truth files.
 
 render_video is a pure function of (spec, seed, video index, folder): executors add no state.
-A keypoint that could not be scored (no anchor followed by enough clear frames) is redrawn, then the
-smoke with it, deterministically from the seed; a video is never written unscorable.
+A kept keypoint that cannot be scored (no anchor followed by enough clear frames) is replaced by a reserve
+drawn with it; failing that, it is redrawn, then the smoke with it, deterministically from the seed; a video
+is never written unscorable.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from synthsurg.rng import child_rng
 from synthsurg.spec import SceneSpec
 from synthsurg.truth import dense
 from synthsurg.truth.keypoints import MaterialPoint
-from synthsurg.truth.video_truth import KeypointTruth, VideoTruth, image_motion_px, keep_followable, pick_points, \
-    smoke_seed, track_points_for
+from synthsurg.truth.video_truth import KeypointTruth, VideoTruth, can_be_scored, image_motion_px, keep_followable, \
+    pick_points, smoke_seed, track_points_for
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import World, build_world
 from synthsurg.writers import VIDEO_NAME, DenseSink, VideoSink, write_truth
@@ -35,7 +36,7 @@ MAX_DRAWS = 16  # draws in all (the later ones anywhere in the view; the smoke i
 
 
 class Unscorable(Exception):
-    """A drawn keypoint has no anchor followed by enough clear frames."""
+    """A kept keypoint has no anchor followed by enough clear frames."""
 
 
 def render_frame(renderer, world: World, f: int, exposure: float, motion_px: float) -> tuple[np.ndarray, np.ndarray]:
@@ -85,9 +86,10 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
         if len(points) < n_keypoints:
             raise InputError(f"video {video_id}: found {len(points)} of {n_keypoints} keypoints on visible tissue in "
                              f"frame 0 (preset {spec.name}); try fewer --keypoints")
-        if attempt and not scorable(keep(spec, labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None)),
-                                         n_keypoints), need):
-            continue  # a redraw is first labelled on the ray casts alone, and rendered only if it can be scored
+        if attempt:  # a redraw is first labelled on the ray casts alone, and rendered only if it can be scored
+            alone = labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None))
+            if not scorable(keep(spec, alone, n_keypoints), need):
+                continue
         truth = VideoTruth(world, rect, points, smoke, track_points)
         try:
             with atomic_folder(final) as folder:
@@ -117,12 +119,12 @@ def draw(world: World, renderer, rect: Rectification, n_keypoints: int, seed: in
 
 def keep(spec: SceneSpec, drawn: list[KeypointTruth], n_keypoints: int) -> list[KeypointTruth]:
     """The n_keypoints a video keeps of its drawn ones (draw's candidates and reserves), labelled."""
-    return keep_followable(drawn, n_keypoints, scored_frames_needed(spec), n_keypoints * spec.truth.draw_candidates)
+    return keep_followable(drawn, n_keypoints, scored_frames_needed(spec), spec.truth.draw_candidates)
 
 
 def scorable(keypoints: list[KeypointTruth], need: int) -> bool:
     """Every keypoint has an anchor followed by `need` frames up to its last clear one."""
-    return all(kp.anchors and kp.longest_subsequence() >= need for kp in keypoints)
+    return all(can_be_scored(kp, need) for kp in keypoints)
 
 
 def labels_only(world: World, renderer, truth: VideoTruth) -> list[KeypointTruth]:

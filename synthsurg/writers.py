@@ -63,7 +63,7 @@ def write_truth(folder: Path, video_id: str, keypoints: list[KeypointTruth], tra
                 calibration: Calibration, info: VideoInfo) -> None:
     """Per keypoint gt_rectified_K.yaml, gt_exact_K.csv and events_K.json; tracks.npz; calibration.yaml;
     info.yaml (names every gt file, written last)."""
-    for k, (name, kp) in enumerate(zip(info.name_ground_truth, keypoints)):
+    for k, (name, kp) in enumerate(zip(info.name_ground_truth, keypoints, strict=True)):
         atomic_write_text(folder / name, gt_to_yaml([kf.gt() for kf in kp.frames]))
         atomic_write_text(folder / f"gt_exact_{k}.csv", exact_csv(list(kp.frames), k, kp.point.face, kp.point.bary))
         atomic_write_text(folder / f"events_{k}.json", events_json(video_id, list(kp.anchors), kp.event_types))

@@ -73,7 +73,6 @@ def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
     assert alone == rendered
 
 
-
 def panning(**truth):
     """Fast long robotic moves: the keypoints leave the view, each at its own time."""
     return tiny_spec(video={"width_px": 96, "height_px": 64, "n_frames": 24}, tissue={"grid": 32, "texture_px": 128},
@@ -116,7 +115,8 @@ def test_of_several_candidates_the_video_keeps_the_one_clear_in_most_frames(tmp_
     assert len(points) == 3 + RESERVE
     clear = [sum(kf.visible and not kf.difficult for kf in kp.frames) for kp in labelled[:3]]
     best = clear.index(max(clear))
-    assert best != 0 and labelled[best].longest_subsequence() >= 5, clear  # not what one candidate would keep
+    assert labelled[0].longest_subsequence() >= 5 <= labelled[best].longest_subsequence()  # both can be scored
+    assert best != 0, clear  # so one candidate would have kept the first
     calls: list[int] = []
     render_video(spec, 0, 0, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb", on_frames=calls.append)
     assert written_point(tmp_path / "v") == (points[best].face, pytest.approx(points[best].bary))

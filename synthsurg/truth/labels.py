@@ -127,12 +127,12 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
                      rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
                      near_radius_mm: float = 8.0, central: bool = True,
                      more_difficulty: Callable[[list[KeypointFrame], list[MaterialPoint]], list[KeypointFrame]]
-                     = lambda labels, points: labels, reserve: int = 0,
+                     = lambda labels, points: labels, extra: int = 0,
                      ) -> list[MaterialPoint]:
     """n material points on visible, well-textured tissue (of any part: textures[face_part[f]] is face f's
     texture; face_part None: one texture) near the middle of the first frame (anywhere in it if not
     central), and within near_radius_mm of near_mm if given (where the instruments are aimed) when there is
-    enough tissue there for n; then up to `reserve` more, the next best (the first n do not depend on it).
+    enough tissue there for n; then up to `extra` more, the next best (the first n do not depend on it).
     Each is clearly visible in frame 0 (after more_difficulty, e.g. smoke), so it has an anchor there."""
     from synthsurg.truth.keypoints import pick_keypoints
 
@@ -169,7 +169,7 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     scores = np.where(ok, contrast, -np.inf)
     keep = np.flatnonzero(np.isfinite(scores))
     chosen = pick_keypoints([cands[i] for i in keep], scores[keep], positions([cands[i] for i in keep], faces,
-                            state.tissue_mm), n + reserve, min_separation_mm=3 * spec.sphere_radius_mm)
+                            state.tissue_mm), n + extra, min_separation_mm=3 * spec.sphere_radius_mm)
     return chosen
 
 

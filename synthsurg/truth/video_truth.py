@@ -50,28 +50,29 @@ def image_difficulty(labels: list[KeypointFrame], points: list[MaterialPoint], w
 
 def pick_points(world: World, state: FrameState, rect: Rectification, first_hits: FirstHits, n: int, seed: int,
                 video: int, smoke: int, attempt: int = 0, anywhere: bool = False) -> list[MaterialPoint]:
-    """The candidates for n keypoints: n x truth.draw_candidates, then n x RESERVE more (the next best; fewer
-    where there is too little visible tissue, but at least n), clearly visible in frame 0, clear of smoke and
-    blood there unless those leave fewer than n, near the middle of the view and where the instruments are
-    aimed (anywhere in the view if `anywhere`); a redraw (attempt > 0) draws other candidates."""
+    """The candidates for n keypoints, n x truth.draw_candidates (the first n are a one-candidate draw's), then
+    n x RESERVE reserves (the next best): fewer only where there is too little visible tissue. Clearly visible
+    in frame 0, clear of smoke and blood there unless those leave fewer than n, near the middle of the view and
+    where the instruments are aimed (anywhere in the view if `anywhere`); a redraw (attempt > 0) draws others."""
     rig = world.rig
-    n_drawn = n * world.spec.truth.draw_candidates
     keys = ("keypoints",) if attempt == 0 else ("keypoints", attempt)
 
     def draw(more_difficulty):
         return choose_keypoints(state, world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
                                 world.tissue.face_part() if len(world.tissue.parts) > 1 else None, rect, rig.width_px,
-                                rig.height_px, world.spec.truth, first_hits, n_drawn,
+                                rig.height_px, world.spec.truth, first_hits, n,
                                 child_rng(seed, "video", video, *keys),
                                 near_mm=world.target_mm if world.passes and not anywhere else None, central=not anywhere,
-                                more_difficulty=more_difficulty, reserve=n * RESERVE)
+                                more_difficulty=more_difficulty,
+                                extra=n * (world.spec.truth.draw_candidates - 1 + RESERVE))
 
     points = draw(lambda labels, cands: image_difficulty(labels, cands, world, state.t_s, smoke))
     return points if len(points) >= n else draw(lambda labels, cands: labels)
 
 
 def image_motion_px(labels: list[KeypointFrame], previous: list[KeypointFrame] | None) -> float:
-    """Largest keypoint displacement in the rectified left view since the last frame."""
+    """Largest displacement of the labelled keypoints (every one drawn) in the rectified left view since the
+    last frame."""
     if previous is None:
         return 0.0
     return max((float(np.hypot(a.uv_left[0] - b.uv_left[0], a.uv_left[1] - b.uv_left[1]))
@@ -92,15 +93,20 @@ class KeypointTruth:
         return max(subsequence_lengths([kf.gt() for kf in self.frames], self.anchors), default=0)
 
 
-def keep_followable(keypoints: list[KeypointTruth], n: int, need: int, candidates: int) -> list[KeypointTruth]:
-    """The n of a video's drawn keypoints (pick_points': `candidates`, then reserves) that an annotator who
-    watched it would keep, in draw order: those that can be scored (an anchor followed by `need` frames)
-    first; of those the candidates visible and not difficult in the most frames, then the reserves in draw
-    order (each stands in for a candidate that cannot be scored, as a redraw would, without its render)."""
+def can_be_scored(kp: KeypointTruth, need: int) -> bool:
+    """It has an anchor followed by `need` frames up to its last clear one."""
+    return bool(kp.anchors) and kp.longest_subsequence() >= need
+
+
+def keep_followable(keypoints: list[KeypointTruth], n: int, need: int, draw_candidates: int) -> list[KeypointTruth]:
+    """The n of a video's drawn keypoints (pick_points': n x draw_candidates candidates, then the reserves) that
+    an annotator who watched it would keep, in draw order: those that can be scored first; of those the
+    candidates visible and not difficult in the most frames, then the reserves in draw order (each stands in
+    for a candidate that cannot be scored, as a redraw would, without its render)."""
     def rank(i: int) -> tuple:
-        kp, reserve = keypoints[i], i >= candidates
+        kp, reserve = keypoints[i], i >= n * draw_candidates
         clear = 0 if reserve else sum(kf.visible and not kf.difficult for kf in kp.frames)
-        return kp.longest_subsequence() < need, reserve, -clear, i
+        return not can_be_scored(kp, need), reserve, -clear, i
 
     return [keypoints[i] for i in sorted(sorted(range(len(keypoints)), key=rank)[:n])]
 

@@ -96,3 +96,34 @@ def test_keypoints_come_from_the_middle_of_the_view_unless_anywhere():
     mid, anywhere = offsets(True), offsets(False)
     assert np.all(mid < [0.2, 0.25])
     assert np.mean(np.any(anywhere >= [0.2, 0.25], axis=1)) > 0.25 and np.all(anywhere < 0.5)  # the middle: 20 %
+
+
+def test_extra_keypoints_come_after_the_ones_drawn_without_them():
+    """choose_keypoints(n, extra=k) starts with exactly choose_keypoints(n): candidates and reserves add to a
+    one-candidate draw (the same rng draws, the same greedy order), and all are 3 sphere radii apart."""
+    import numpy as np
+
+    from synthsurg.format.rectify import stereo_rectify
+    from synthsurg.spec import TruthSpec
+    from synthsurg.truth.keypoints import positions
+    from synthsurg.truth.labels import choose_keypoints
+    from synthsurg.world.timeline import build_world
+    from tests.conftest import tiny_spec
+
+    world = build_world(tiny_spec(tools={"passes_per_min": 0}), 0, 0)
+    rig, state, faces = world.rig, world.state(0), world.tissue.faces
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    part = world.tissue.face_part() if len(world.tissue.parts) > 1 else None
+
+    def pick(n, extra):
+        return choose_keypoints(state, faces, world.tissue.uv, [m.albedo for m in world.maps], part, rect,
+                                rig.width_px, rig.height_px, TruthSpec(),
+                                lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1)), n,
+                                np.random.default_rng(3), extra=extra)
+
+    for n in (1, 2):
+        more = pick(n, 3)
+        assert len(more) == n + 3 and more[:n] == pick(n, 0)
+        x = positions(more, faces, state.tissue_mm)
+        gaps = np.linalg.norm(x[:, None] - x[None], axis=2)[np.triu_indices(len(more), 1)]
+        assert gaps.min() >= 3 * TruthSpec().sphere_radius_mm
