@@ -195,8 +195,9 @@ def compare_exact(a: Path, b: Path, name: str, out: Findings) -> None:
     x, y = read_exact(a), read_exact(b)
     if (x.face, x.bary) != (y.face, y.bary):
         out.add(name, RAY_CAST, f"another keypoint was drawn (face {x.face} {x.bary} vs {y.face} {y.bary}): the "
-                "candidates' visibility in frame 0 comes from float32 ray casts (pick_points), or a redraw followed "
-                "a visibility difference; every frame then differs")
+                "candidates' visibility in frame 0 comes from float32 ray casts (pick_points), or a visibility "
+                "difference changed which drawn keypoint was kept (keep_followable) or led to a redraw; every frame "
+                "then differs")
         return
     if len(x.visible) != len(y.visible):
         out.add(name, SIMULATION, f"{len(x.visible)} vs {len(y.visible)} frames")
