@@ -45,25 +45,32 @@ def test_a_video_that_cannot_be_scored_fails_with_one_line(tmp_path):
     assert not list(tmp_path.iterdir())  # nothing left behind, not even a partial folder
 
 
-def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
-    """labels_only gives exactly the truth the frame loop then gives for the same keypoint, with the tissue
-    rising and falling 20 mm a second (so labels cast against another frame's geometry would differ)."""
+def video_setup(spec, index: int):
+    """Video `index`'s world (seed 0), rectification and ideal views as render_video makes them; a 1-spp renderer."""
     from synthsurg.format.rectify import stereo_rectify
-    from synthsurg.render.optics import Endoscope
     from synthsurg.render.renderer import MitsubaRenderer
-    from synthsurg.rng import child_rng
-    from synthsurg.truth.video_truth import VideoTruth
     from synthsurg.world.rig import ideal_view
     from synthsurg.world.timeline import build_world
 
-    spec = tiny_spec(video={"width_px": 96, "height_px": 64, "n_frames": 10}, tissue={"grid": 32, "texture_px": 128},
-                     motion={"breathing_mm": (20.0, 20.0), "breathing_hz": (1.0, 1.0)})
-    world = build_world(spec, 0, 0)
+    world = build_world(spec, 0, index)
     rig = world.rig
     rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
     views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in ((rig.k_left, rig.d_left),
                                                                           (rig.k_right, rig.d_right)))
-    renderer = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    return world, rect, views, MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+
+
+def test_the_labels_alone_are_the_rendered_videos_labels(tmp_path):
+    """labels_only gives exactly the truth the frame loop then gives for the same keypoint, with the tissue
+    rising and falling 20 mm a second (so labels cast against another frame's geometry would differ)."""
+    from synthsurg.render.optics import Endoscope
+    from synthsurg.rng import child_rng
+    from synthsurg.truth.video_truth import VideoTruth
+
+    spec = tiny_spec(video={"width_px": 96, "height_px": 64, "n_frames": 10}, tissue={"grid": 32, "texture_px": 128},
+                     motion={"breathing_mm": (20.0, 20.0), "breathing_hz": (1.0, 1.0)})
+    world, rect, views, renderer = video_setup(spec, 0)
+    rig = world.rig
     points, _ = draw(world, renderer, rect, 1, 0, 0, 0)
     alone = labels_only(world, renderer, VideoTruth(world, rect, points, 0, None))
     endoscope = Endoscope(spec.optics, views, spec.video.stack, rig.width_px, rig.height_px, spec.video.fps_hz,
@@ -82,18 +89,9 @@ def panning(**truth):
 
 def drawn_and_labelled(spec, index: int):
     """The points video `index` draws first, and their labels (ray casts alone)."""
-    from synthsurg.format.rectify import stereo_rectify
-    from synthsurg.render.renderer import MitsubaRenderer
     from synthsurg.truth.video_truth import VideoTruth
-    from synthsurg.world.rig import ideal_view
-    from synthsurg.world.timeline import build_world
 
-    world = build_world(spec, 0, index)
-    rig = world.rig
-    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
-    views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in ((rig.k_left, rig.d_left),
-                                                                          (rig.k_right, rig.d_right)))
-    renderer = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    world, rect, _, renderer = video_setup(spec, index)
     points, smoke = draw(world, renderer, rect, 1, 0, index, 0)
     return points, labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None))
 

@@ -60,8 +60,7 @@ def pick_points(world: World, state: FrameState, rect: Rectification, first_hits
     def draw(more_difficulty):
         return choose_keypoints(state, world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
                                 world.tissue.face_part() if len(world.tissue.parts) > 1 else None, rect, rig.width_px,
-                                rig.height_px, world.spec.truth, first_hits, n,
-                                child_rng(seed, "video", video, *keys),
+                                rig.height_px, world.spec.truth, first_hits, n, child_rng(seed, "video", video, *keys),
                                 near_mm=world.target_mm if world.passes and not anywhere else None, central=not anywhere,
                                 more_difficulty=more_difficulty,
                                 extra=n * (world.spec.truth.draw_candidates - 1 + RESERVE))
