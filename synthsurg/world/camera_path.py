@@ -40,7 +40,7 @@ CLEARANCE_MM = 15.0  # a lens stays at least this far above the tissue under it
 
 def aim_heights_mm(views: np.ndarray, surface_z: Callable, robotic: bool) -> np.ndarray:
     """Per view, the height it aims at over its target. Handheld and static paths keep the tissue under the
-    target at their distance (a hand follows it): the rest height there. A robot moves between the views it is
+    target at their distance (a hand follows it): the rest height there (camera_poses smooths a hand's). A robot moves between the views it is
     set to, keeping its distance to the tissue as a whole, so a target moving over an organ's flank or a gap
     between organs does not dip the camera in and out with them: the rest height of the patch's middle, where
     the first view looks, raised where the lens would otherwise come nearer than CLEARANCE_MM to the tissue
@@ -51,6 +51,17 @@ def aim_heights_mm(views: np.ndarray, surface_z: Callable, robotic: bool) -> np.
     eye_xy = views[:, :2] + (views[:, 2] * np.sin(tilt))[:, None] * np.column_stack([np.cos(az), np.sin(az)])
     under = surface_z(eye_xy[:, 0], eye_xy[:, 1])  # the eye's (x, y) does not depend on the aim's height
     return np.maximum(surface_z(0.0, 0.0), under + CLEARANCE_MM - views[:, 2] * np.cos(tilt))
+
+
+HAND_FOLLOW_S = 0.5  # a hand follows the tissue under its target this slowly
+
+
+def smooth_rise(heights_mm: np.ndarray, frames: int) -> np.ndarray:
+    """heights_mm smoothed over `frames` without ever going below them: the largest within `frames` of each
+    frame, then averaged over `frames // 2` either side (every value averaged is at least the middle one's)."""
+    h = frames // 2
+    peak = np.lib.stride_tricks.sliding_window_view(np.pad(heights_mm, frames, mode="edge"), 2 * frames + 1).max(1)
+    return np.lib.stride_tricks.sliding_window_view(np.pad(peak, h, mode="edge"), 2 * h + 1).mean(1)
 
 
 def _smoothstep(s: np.ndarray) -> np.ndarray:
@@ -130,6 +141,10 @@ def camera_poses(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator
     views = camera_views(spec, times_s, rng)
     tremor = tremor_rotations(spec, times_s, rng)
     aims = aim_heights_mm(views, surface_z, spec.path == "robotic")
+    if spec.path == "handheld" and len(times_s) > 1:
+        # a hand follows the tissue under its drifting target smoothly, rising ahead of an organ's flank rather
+        # than jumping up it (the height under the target steps by up to 14 mm from one frame to the next)
+        aims = smooth_rise(aims, max(1, round(HAND_FOLLOW_S / (times_s[1] - times_s[0]))))
     poses = np.stack([pose_from_view(v, z) for v, z in zip(views, aims)])
     poses[:, :3, :3] = poses[:, :3, :3] @ tremor
     return poses

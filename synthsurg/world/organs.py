@@ -295,9 +295,9 @@ def sample_organs(spec: OrgansSpec, rng: np.random.Generator) -> list[tuple[str,
 
 def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_mm: float, spec: OrgansSpec,
             solid_texture: str, rng: np.random.Generator):
-    """Bed plus organs: (vertices, faces, parts, envelope_mm, opacity), the organs drawn from rng. Each organ
-    lies on the envelope of what came before it (the bed alone for solid organs). opacity: per vertex, None
-    when every part is opaque."""
+    """Bed plus organs: (vertices, faces, parts, envelope_mm, top_part, opacity), the organs drawn from rng.
+    Each organ lies on the envelope of what came before it (the bed alone for solid organs). top_part: which
+    part is topmost at each grid point. opacity: per vertex, None when every part is opaque."""
     xs = np.linspace(-size_mm / 2, size_mm / 2, grid)
     gx, gy = np.meshgrid(xs, xs)
     bed_z = bed_vertices_mm[:, 2].reshape(grid, grid)
@@ -336,4 +336,5 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
         faces.append(f + n_v)
         n_v, n_f = n_v + len(v), n_f + len(f)
     opacity = np.concatenate(opacity)
-    return np.concatenate(verts), np.concatenate(faces), tuple(parts), envelope, None if opacity.min() == 1 else opacity
+    return (np.concatenate(verts), np.concatenate(faces), tuple(parts), envelope, top_part,
+            None if opacity.min() == 1 else opacity)

@@ -23,6 +23,8 @@ from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_no
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.tools import GAUZE, SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
+SURFACE_STEPS = 3  # fixed-point steps to the rest point under a moved (x, y)
+
 
 @dataclass(frozen=True, eq=False)
 class FrameState:
@@ -64,11 +66,41 @@ class World:
     def time_s(self, frame: int) -> float:
         return frame / self.spec.video.fps_hz
 
-    def surface_z(self, x, y):
-        """Rest height of the topmost tissue at (x, y), bilinear on the bed's grid: a float, or an array for
-        arrays of points."""
-        z = grid_height_mm(self.tissue.envelope_mm, self.spec.tissue.size_mm, x, y)
-        return float(z) if np.ndim(z) == 0 else z
+    def surface_z(self, x, y, t_s: float | None = None):
+        """Height of the topmost tissue at (x, y), a float or an array for arrays of points: at rest (bilinear
+        on the bed's grid), or at time t_s as the tissue has moved there, before any tool dents it (what a tool
+        rides over and a swab or thread lies on). At t_s it is the height of the rest point that moves to (x, y),
+        found in fixed-point steps: the motion is smooth and a few mm."""
+        env, size = self.tissue.envelope_mm, self.spec.tissue.size_mm
+        if t_s is None or self.deform.rigid:
+            z = grid_height_mm(env, size, x, y)
+            return float(z) if np.ndim(z) == 0 else z
+        xy = np.column_stack([np.ravel(x), np.ravel(y)]).astype(np.float64)
+        rest = xy.copy()
+        for step in range(SURFACE_STEPS + 1):
+            moved = self._moved_surface(np.column_stack([rest, grid_height_mm(env, size, rest[:, 0], rest[:, 1])]), t_s)
+            if step < SURFACE_STEPS:
+                rest += xy - moved[:, :2]
+        z = moved[:, 2]
+        return float(z[0]) if np.ndim(x) == 0 else z.reshape(np.shape(x))
+
+    def _moved_surface(self, rest_mm: np.ndarray, t_s: float) -> np.ndarray:
+        """Rest points of the topmost surface moved to time t_s, each with the part topmost at its grid point."""
+        top = self.tissue.top_part
+        if top is None:
+            return deform(rest_mm, t_s, self.deform)
+        n, size = self.tissue.grid, self.spec.tissue.size_mm
+        i, j = (np.clip(np.rint((rest_mm[:, k] + size / 2) / size * (n - 1)), 0, n - 1).astype(np.int64) for k in (1, 0))
+        which = top[i, j]
+        out = np.empty_like(rest_mm)
+        for k in np.unique(which):
+            out[which == k] = deform(rest_mm[which == k], t_s, self._part_deform(self.tissue.parts[k]))
+        return out
+
+    def _part_deform(self, part) -> DeformParams:
+        """The motion of one part: the bed's, with the part's own breathing slide on top."""
+        slide = tuple(a + b for a, b in zip(self.deform.breathing_slide_mm, part.slide_mm))
+        return dataclasses.replace(self.deform, breathing_slide_mm=slide)
 
     def pose_at(self, frame: int, offset_frames: float) -> np.ndarray:
         """World-from-left pose between frames (for sub-frame motion blur): linear in position,
@@ -90,20 +122,22 @@ class World:
             return deform(rest, t_s, self.deform, contacts)
         out = np.empty_like(rest)
         for part in parts:
-            slide = tuple(a + b for a, b in zip(self.deform.breathing_slide_mm, part.slide_mm))
-            p = dataclasses.replace(self.deform, breathing_slide_mm=slide)
-            out[part.vertices] = deform(rest[part.vertices], t_s, p, contacts)
+            out[part.vertices] = deform(rest[part.vertices], t_s, self._part_deform(part), contacts)
         return out
 
     def state(self, frame: int, offset_frames: float = 0.0) -> FrameState:
         """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur)."""
         t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
         tools, contacts = [], []
+
+        def surface_now(x, y):  # the tissue where it is now: tools ride over it, a swab and a thread lie on it
+            return self.surface_z(x, y, t)
+
         for mesh, tp in zip(self.tool_meshes, self.passes):
-            v, tip = tool_vertices(mesh, tp, t, self.surface_z)
+            v, tip = tool_vertices(mesh, tp, t, surface_now)
             tools.append(v.astype(np.float32).astype(np.float64))
             if tp.active(t):
-                depth = self.surface_z(tip[0], tip[1]) - tip[2]
+                depth = surface_now(tip[0], tip[1]) - tip[2]
                 if depth > 0:
                     contacts.append((float(tip[0]), float(tip[1]), float(depth)))
         tissue = self.tissue_at(t, contacts).astype(np.float32).astype(np.float64)

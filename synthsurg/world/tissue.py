@@ -28,6 +28,7 @@ class TissueMesh:
     uv_from_xy: np.ndarray  # (2, 3) affine: texture uv of a rest position (x, y, 1)
     parts: tuple[Part, ...]  # which vertices and faces are which organ
     envelope_mm: np.ndarray  # (grid, grid) rest height of the topmost surface over the bed's grid
+    top_part: np.ndarray | None = None  # (grid, grid) index of the part topmost there; None: the bed everywhere
     opacity: np.ndarray | None = None  # (N,) per vertex, < 1 on translucent sheets; None: all opaque
 
     def face_part(self) -> np.ndarray:
@@ -95,10 +96,10 @@ def with_organs(bed: TissueMesh, spec: OrgansSpec, size_mm: float, solid_texture
                 rng: np.random.Generator) -> TissueMesh:
     """The bed with the organs of `spec` lying on it (the bed unchanged when there are none); texture
     coordinates of every part from the bed's planar map of the rest (x, y)."""
-    vertices, faces, parts, envelope, opacity = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm, spec,
-                                                        solid_texture, rng)
+    vertices, faces, parts, envelope, top, opacity = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm, spec,
+                                                             solid_texture, rng)
     if len(parts) == 1:
         return bed
     uv = np.column_stack([vertices[:, :2], np.ones(len(vertices))]) @ bed.uv_from_xy.T
-    return TissueMesh(vertices, faces, uv, bed.grid, bed.uv_from_xy, parts, envelope, opacity)
+    return TissueMesh(vertices, faces, uv, bed.grid, bed.uv_from_xy, parts, envelope, top, opacity)
 

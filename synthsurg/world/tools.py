@@ -211,7 +211,8 @@ def gauze_mesh() -> ToolMesh:
 def gauze_vertices(mesh: ToolMesh, pinch_mm: np.ndarray, heading_rad: float, surface_z) -> np.ndarray:
     """The swab pinched at its middle at pinch_mm: the cloth within the pinch's height over the tissue hangs
     below it (flaring a little), the rest lies on the tissue around it, GAUZE_LIFT_MM over it; laid flat
-    once the pinch is down. Continuous where the hanging part meets the tissue."""
+    once the pinch is down (surface_z: the tissue's height now). Continuous where the hanging part meets the
+    tissue."""
     c, s_ = np.cos(heading_rad), np.sin(heading_rad)
     q = mesh.vertices_mm[:, :2] @ np.array([[c, s_], [-s_, c]])  # the flat sheet's offsets, turned to the heading
     r = np.linalg.norm(q, axis=1)
@@ -261,7 +262,7 @@ class ToolPass:
         return JAW_OPEN_DEG.get(self.kind, 0.0) * float(0.5 - 0.5 * np.cos(2 * np.pi * self.jaw_hz * (t_s - self.start_s)))
 
     def tip(self, t_s: float, surface_z: Callable[[float, float], float]) -> np.ndarray:
-        """The tip's position; surface_z gives the rest height of the tissue under (x, y)."""
+        """The tip's position; surface_z gives the height of the tissue under (x, y) at t_s."""
         travel_s = self.duration_s - self.dwell_s
         t = t_s - self.start_s
         dwell_t = np.clip(t - travel_s / 2, 0, self.dwell_s)  # time spent stopped so far
@@ -344,7 +345,7 @@ def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable
 
 def suture_vertices(tip_mm: np.ndarray, rot: np.ndarray, tp: ToolPass, surface_z) -> np.ndarray:
     """The needle in the driver's jaws (at its tip, in its frame) and the thread from the needle's tail to the
-    anchor on the tissue's rest surface, drooping to lie over the tissue between them."""
+    anchor on the tissue (surface_z: its height now), drooping to lie over the tissue between them."""
     needle = needle_line_mm() @ rot.T + tip_mm
     ax, ay, _ = tp.anchor_mm
     anchor = np.array([ax, ay, surface_z(ax, ay)])

@@ -234,6 +234,39 @@ def test_a_robotic_lens_keeps_its_clearance_over_a_pile_under_it_and_a_hand_foll
     assert lens == pytest.approx([0.0, 10.0, 75.0])  # 15 mm over the pile under it
 
 
+def test_a_hand_lifts_the_scope_smoothly_and_ahead_of_what_it_must_clear():
+    from synthsurg.world.camera_path import smooth_rise
+
+    heights = np.array([0.0, 0, 0, 0, 10, 0, 0, 0, 0])
+    # the largest within 2 frames: 0 0 10 10 10 10 10 0 0; then the mean over 1 frame either side
+    want = np.array([0, 10 / 3, 20 / 3, 10, 10, 10, 20 / 3, 10 / 3, 0])
+    assert smooth_rise(heights, 2) == pytest.approx(want)
+    assert np.all(smooth_rise(heights, 2) >= heights)
+
+
+def test_a_handheld_camera_drifting_over_an_organ_step_follows_it_without_jumping():
+    from synthsurg.spec import CameraSpec
+    from synthsurg.world.camera_path import camera_poses, camera_views
+
+    spec = CameraSpec(path="handheld", drift_mm=12.0, distance_mm=(60.0, 60.0), tremor_deg=0.0)
+    times = np.arange(0, 30, 0.04)
+    views = camera_views(spec, times, np.random.default_rng(0))
+
+    def organ_step(x, y):  # the bed at 1 mm, an organ 20 mm tall beyond x = 4 mm
+        return np.where(np.asarray(x) > 4.0, 20.0, 1.0)
+
+    poses = camera_poses(spec, times, np.random.default_rng(0), organ_step)
+    eye = poses[:, :3, 3]
+    assert (views[:, 0] > 4.0).any() and (views[:, 0] < 4.0).any()  # the drifting target crosses the step
+    # the drift itself moves the eye at most 3 x 6 mm x 2 pi x 0.3 Hz / 25 Hz ~ 1.4 mm a frame (two sinusoids
+    # of 0.5 drift_mm in x, y and distance), and the 19 mm step, averaged over 13 frames (0.5 s at 25 Hz: the
+    # mean over 6 frames either side), at most 19 / 13 mm more; the height under the target itself jumps 19 mm
+    assert np.linalg.norm(np.diff(eye, axis=0), axis=1).max() < 1.4 + 19 / 13
+    aim = eye + views[:, 2:3] * poses[:, :3, 2]  # the point the optical axis reaches at the view's distance
+    assert np.all(aim[:, 2] >= organ_step(views[:, 0], views[:, 1]) - 1e-9)  # never nearer the tissue than that
+    assert aim[views[:, 0] < 0, 2].min() == pytest.approx(1.0)  # and down to the bed away from the step
+
+
 def test_a_needle_driver_pass_brings_its_needle_and_thread():
     from synthsurg.spec import ToolsSpec
     from synthsurg.world.tools import SUTURE, THREAD, THREAD_MM, needle_line_mm, rotation_to, sample_passes, \

@@ -1,0 +1,61 @@
+"""The world's tissue height at a time: what tools ride over and a swab lies on."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from synthsurg.world.deform import DeformParams
+from synthsurg.world.organs import Part
+from synthsurg.world.timeline import build_world
+from synthsurg.world.tissue import TissueMesh, grid_faces
+from synthsurg.world.tools import GAUZE, GAUZE_LIFT_MM, ToolPass, tool_mesh
+from tests.conftest import tiny_spec
+
+SIZE_MM, GRID = 100.0, 21
+BREATH = DeformParams(breathing_hz=0.25, breathing_mm=2.0, breathing_phase=0.0, breathing_slide_mm=(1.0, 0.0),
+                      heartbeat_hz=1.0, heartbeat_mm=0.0, heartbeat_lateral_mm=0.0, heartbeat_phase=0.0,
+                      heart_centre_mm=(0.0, 0.0), heart_radius_mm=30.0, push_radius_mm=3.0, rigid=False)
+FULL_BREATH_S = 1.0  # sin(2 pi 0.25 Hz 1 s) = 1: raised 2 mm and slid 1 mm along +x
+
+
+def plane_world(top_part=None, parts=None, **world):
+    """The tiny scene's world with its tissue replaced by the plane z = 0.5 x + 3 (mm) and BREATH's motion."""
+    spec = tiny_spec(video={"n_frames": 30}, tissue={"size_mm": SIZE_MM, "grid": GRID}, tools={"passes_per_min": 0})
+    xs = np.linspace(-SIZE_MM / 2, SIZE_MM / 2, GRID)
+    x, y = np.meshgrid(xs, xs)
+    z = 0.5 * x + 3.0
+    v = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
+    parts = parts or (Part("bed", None, 0, len(v), 0, 2 * (GRID - 1) ** 2),)
+    tissue = TissueMesh(v, grid_faces(GRID), v[:, :2] / 10, GRID, np.eye(2, 3), parts, z, top_part)
+    return dataclasses.replace(build_world(spec, 0, 0), tissue=tissue, deform=BREATH, **world)
+
+
+def test_the_tissue_height_now_is_that_of_the_rest_point_that_moved_there():
+    world = plane_world()
+    x, y = np.array([-20.0, 0.0, 30.0]), np.array([5.0, 0.0, -10.0])
+    assert world.surface_z(x, y) == pytest.approx(0.5 * x + 3.0)  # at rest
+    # at full breath the plane has slid 1 mm along +x and risen 2 mm: 0.5 (x - 1) + 3 + 2
+    assert world.surface_z(x, y, FULL_BREATH_S) == pytest.approx(0.5 * (x - 1.0) + 5.0)
+    assert world.surface_z(30.0, -10.0, FULL_BREATH_S) == pytest.approx(0.5 * 29.0 + 5.0)  # a float for a point
+
+
+def test_the_height_now_follows_the_slide_of_the_organ_on_top_there():
+    top = np.zeros((GRID, GRID), np.int64)
+    top[:, GRID // 2 + 1:] = 1  # an organ topmost where x > 0, sliding 2 mm more along +x
+    parts = (Part("bed", None, 0, GRID * GRID, 0, 2 * (GRID - 1) ** 2), Part("solid", "liver", 0, 0, 0, 0, (2.0, 0.0)))
+    world = plane_world(top, parts)
+    # over the organ the rest point is 3 mm back: 0.5 (20 - 3) + 5; over the bed 1 mm back: 0.5 (-20 - 1) + 5
+    assert world.surface_z(np.array([20.0, -20.0]), np.zeros(2), FULL_BREATH_S) == pytest.approx([13.5, -5.5])
+
+
+def test_a_laid_swab_lies_on_the_breathing_tissue_and_the_grasper_presses_it_there():
+    # a swab pass over the plane from x = -10 to 10, stopped at its middle from 0.5 to 1.5 s, pressing 0.05 mm
+    swab = ToolPass(GAUZE, 0.0, 2.0, (-10.0, 0.0, 20.0), (10.0, 0.0, 20.0), (0.0, 0.0, 1.0), 0.05, 1.0)
+    world = plane_world(tool_meshes=(tool_mesh(GAUZE, 2.5),), passes=(swab,))
+    state = world.state(25)  # 1 s at 25 Hz: full breath, mid-dwell
+    cloth = state.tools_mm[0]
+    # the tissue there now is the plane 0.5 (x - 1) + 5: the whole swab lies GAUZE_LIFT_MM over it
+    assert cloth[:, 2] == pytest.approx(0.5 * (cloth[:, 0] - 1.0) + 5.0 + GAUZE_LIFT_MM, abs=1e-5)
+    (cx, cy, depth), = state.contacts
+    assert depth == pytest.approx(0.05)  # pressing the tissue where it is now, not where it was at rest
