@@ -136,7 +136,7 @@ class ToolsSpec:
     height_mm: Range = _f((3.0, 12.0), 0, 100, "tip height over the target while passing")
     offset_mm: Range = _f((0.0, 3.0), 0, 200, "closest approach of the tip's path to the target, sideways")
     touch_fraction: float = _f(0.5, 0, 1, "share of passes that touch and push the tissue")
-    push_mm: Range = _f((1.0, 2.5), 0, 20, "how deep a touching tip presses below the rest surface")
+    push_mm: Range = _f((1.0, 2.5), 0, 20, "how deep a touching tip presses below the tissue's surface")
     elevation_deg: Range = _f((15.0, 35.0), 0, 89, "shaft angle over the tissue (trocars sit at the side)")
     sweep_deg: Range = _f((60.0, 120.0), 0, 180, "angle between the shaft (seen from above) and its sweep: 90 "
                           "crosses the target broadside, briefly; 0 trails the shaft along the path, over it")

@@ -40,8 +40,8 @@ CLEARANCE_MM = 15.0  # a lens stays at least this far above the tissue under it
 
 def aim_heights_mm(views: np.ndarray, surface_z: Callable, robotic: bool) -> np.ndarray:
     """Per view, the height it aims at over its target. Handheld and static paths keep the tissue under the
-    target at their distance (a hand follows it): the rest height there (camera_poses smooths a hand's). A robot moves between the views it is
-    set to, keeping its distance to the tissue as a whole, so a target moving over an organ's flank or a gap
+    target at their distance (a hand follows it): the rest height there (camera_poses smooths a hand's). A
+    robot moves between the views it is set to, keeping its distance to the tissue as a whole, so a target moving over an organ's flank or a gap
     between organs does not dip the camera in and out with them: the rest height of the patch's middle, where
     the first view looks, raised where the lens would otherwise come nearer than CLEARANCE_MM to the tissue
     under it (a pile of loops)."""
@@ -53,7 +53,7 @@ def aim_heights_mm(views: np.ndarray, surface_z: Callable, robotic: bool) -> np.
     return np.maximum(surface_z(0.0, 0.0), under + CLEARANCE_MM - views[:, 2] * np.cos(tilt))
 
 
-HAND_FOLLOW_S = 0.5  # a hand follows the tissue under its target this slowly
+HAND_FOLLOW_S = 0.5  # a hand rises this far ahead of the tissue under its target (and follows it over ~1.5 s)
 
 
 def smooth_rise(heights_mm: np.ndarray, frames: int) -> np.ndarray:

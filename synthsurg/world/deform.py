@@ -81,6 +81,6 @@ def deform(rest_mm: np.ndarray, t_s: float, p: DeformParams,
         k = p.heartbeat_lateral_mm * g / np.sqrt(dx ** 2 + dy ** 2 + HEART_CORE_MM ** 2)
         out[:, 0] += k * (-dx - 0.5 * dy)
         out[:, 1] += k * (-dy + 0.5 * dx)
-    for cx, cy, depth in contacts:
-        out[:, 2] -= depth * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * p.push_radius_mm ** 2))
+    for cx, cy, depth in contacts:  # around the tip where it is: on the moved surface, not the rest one
+        out[:, 2] -= depth * np.exp(-((out[:, 0] - cx) ** 2 + (out[:, 1] - cy) ** 2) / (2 * p.push_radius_mm ** 2))
     return out

@@ -11,7 +11,8 @@ the surface the truth tracks).
 
 All parts are concatenated into one TissueMesh (faces indexed over all vertices), so the ground truth
 treats every part alike: a keypoint is a material point of any part. `envelope_mm` is the rest height
-of the topmost surface on the bed's grid (what a tool rides over and the camera aims at). Texture
+of the topmost surface on the bed's grid (what the camera aims at; moved to a frame's time, what a tool
+rides over: World.surface_z), and `top_part` which part that is. Texture
 coordinates of every part are the bed's planar map of the rest (x, y), so one blood map serves all.
 """
 

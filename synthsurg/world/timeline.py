@@ -23,7 +23,7 @@ from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_no
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.tools import GAUZE, SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
-SURFACE_STEPS = 3  # fixed-point steps to the rest point under a moved (x, y)
+SURFACE_STEPS = 3  # at most this many fixed-point steps to the rest point under a moved (x, y)
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,7 +70,9 @@ class World:
         """Height of the topmost tissue at (x, y), a float or an array for arrays of points: at rest (bilinear
         on the bed's grid), or at time t_s as the tissue has moved there, before any tool dents it (what a tool
         rides over and a swab or thread lies on). At t_s it is the height of the rest point that moves to (x, y),
-        found in fixed-point steps: the motion is smooth and a few mm."""
+        found in fixed-point steps: the motion is smooth and a few mm. At an organ's rim, where the organ slides
+        away from or over what is beside it, the steps may settle on either side; the heights there are near
+        the bed's."""
         env, size = self.tissue.envelope_mm, self.spec.tissue.size_mm
         if t_s is None or self.deform.rigid:
             z = grid_height_mm(env, size, x, y)
@@ -79,8 +81,10 @@ class World:
         rest = xy.copy()
         for step in range(SURFACE_STEPS + 1):
             moved = self._moved_surface(np.column_stack([rest, grid_height_mm(env, size, rest[:, 0], rest[:, 1])]), t_s)
-            if step < SURFACE_STEPS:
-                rest += xy - moved[:, :2]
+            miss = xy - moved[:, :2]
+            if step == SURFACE_STEPS or np.abs(miss).max() < 1e-4:  # within 0.1 um; a uniform slide takes one step
+                break
+            rest += miss
         z = moved[:, 2]
         return float(z[0]) if np.ndim(x) == 0 else z.reshape(np.shape(x))
 

@@ -243,10 +243,11 @@ class ToolPass:
     entry_mm: tuple[float, float, float]  # tip positions (world) at the pass start and end
     exit_mm: tuple[float, float, float]
     axis: tuple[float, float, float]  # unit vector from the tip up the shaft
-    touch_mm: float  # 0: passes over; > 0: dips this far below the rest surface mid-pass
+    touch_mm: float  # 0: passes over; > 0: dips this far below the tissue's surface (where it is then) mid-pass
     dwell_s: float = 0.0  # of duration_s, spent stopped mid-pass
     jaw_hz: float = 0.0  # the jaws open and close this often (0: they stay closed)
-    anchor_mm: tuple[float, float, float] | None = None  # suture: where its thread enters the tissue (rest)
+    anchor_mm: tuple[float, float, float] | None = None  # suture: where its thread enters the tissue (x, y held;
+    # its height follows the tissue)
 
     SWAY_MM = 1.5  # a hand holding a tool still: it sways along the path by this much at SWAY_HZ
     SWAY_HZ = 0.5

@@ -97,6 +97,11 @@ def test_composed_tissue_parts_envelope_and_uv():
         assert f.min() >= p.first_vertex and f.max() < p.first_vertex + p.n_vertices
     assert np.array_equal(tissue.vertices_mm[:len(bed.vertices_mm)], bed.vertices_mm)
     assert np.all(tissue.envelope_mm >= bed.envelope_mm) and tissue.envelope_mm.max() > 5  # organs stand on the bed
+    # where the bed is topmost the envelope is the bed; where an organ is, it stands over the bed
+    on_bed = tissue.top_part == 0
+    assert np.array_equal(tissue.envelope_mm[on_bed], bed.envelope_mm[on_bed])
+    assert np.all(tissue.envelope_mm[~on_bed] > bed.envelope_mm[~on_bed])
+    assert set(np.unique(tissue.top_part)) <= set(range(len(tissue.parts))) and (~on_bed).any()
     uv = np.column_stack([tissue.vertices_mm[:, :2], np.ones(len(tissue.vertices_mm))]) @ tissue.uv_from_xy.T
     assert np.allclose(tissue.uv, uv)  # one planar map for every part (so one blood map serves them all)
     # the same draws give the same organs

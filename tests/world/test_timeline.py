@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from synthsurg.world.deform import DeformParams
+from synthsurg.world.deform import DeformParams, deform
 from synthsurg.world.organs import Part
 from synthsurg.world.timeline import build_world
 from synthsurg.world.tissue import TissueMesh, grid_faces
@@ -37,12 +37,13 @@ def test_the_tissue_height_now_is_that_of_the_rest_point_that_moved_there():
     assert world.surface_z(x, y) == pytest.approx(0.5 * x + 3.0)  # at rest
     # at full breath the plane has slid 1 mm along +x and risen 2 mm: 0.5 (x - 1) + 3 + 2
     assert world.surface_z(x, y, FULL_BREATH_S) == pytest.approx(0.5 * (x - 1.0) + 5.0)
-    assert world.surface_z(30.0, -10.0, FULL_BREATH_S) == pytest.approx(0.5 * 29.0 + 5.0)  # a float for a point
+    point = world.surface_z(30.0, -10.0, FULL_BREATH_S)
+    assert isinstance(point, float) and point == pytest.approx(0.5 * 29.0 + 5.0)  # a float for a point
 
 
 def test_the_height_now_follows_the_slide_of_the_organ_on_top_there():
     top = np.zeros((GRID, GRID), np.int64)
-    top[:, GRID // 2 + 1:] = 1  # an organ topmost where x > 0, sliding 2 mm more along +x
+    top[:, GRID // 2 + 1:] = 1  # an organ topmost from the grid's column at x = 5 mm on, sliding 2 mm more along +x
     parts = (Part("bed", None, 0, GRID * GRID, 0, 2 * (GRID - 1) ** 2), Part("solid", "liver", 0, 0, 0, 0, (2.0, 0.0)))
     world = plane_world(top, parts)
     # over the organ the rest point is 3 mm back: 0.5 (20 - 3) + 5; over the bed 1 mm back: 0.5 (-20 - 1) + 5
@@ -58,4 +59,8 @@ def test_a_laid_swab_lies_on_the_breathing_tissue_and_the_grasper_presses_it_the
     # the tissue there now is the plane 0.5 (x - 1) + 5: the whole swab lies GAUZE_LIFT_MM over it
     assert cloth[:, 2] == pytest.approx(0.5 * (cloth[:, 0] - 1.0) + 5.0 + GAUZE_LIFT_MM, abs=1e-5)
     (cx, cy, depth), = state.contacts
-    assert depth == pytest.approx(0.05)  # pressing the tissue where it is now, not where it was at rest
+    tip = swab.tip(1.0, lambda x, y: world.surface_z(x, y, FULL_BREATH_S))
+    assert tip == pytest.approx([cx, cy, 0.5 * (cx - 1.0) + 5.0 - 0.05])  # 0.05 mm into the tissue where it is now
+    # and the tissue there is dented to the tip: the rest point 1 mm behind it, moved, is at the tip's height
+    moved = deform(np.array([[cx - 1.0, cy, 0.5 * (cx - 1.0) + 3.0]]), FULL_BREATH_S, BREATH, state.contacts)
+    assert moved[0] == pytest.approx(tip) and depth == pytest.approx(0.05)

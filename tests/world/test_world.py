@@ -27,6 +27,9 @@ def test_breathing_peaks_a_quarter_period_in_and_push_dents():
     pushed = deform(rest, 0.0, params(breathing_mm=0.0), contacts=[(0.0, 0.0, 2.0)])
     assert pushed[0, 2] == pytest.approx(-1.0)  # full depth under the tip
     assert pushed[1, 2] == pytest.approx(2.0 - 2.0 * np.exp(-100 / 50))  # Gaussian falloff, sigma 5 mm
+    # the tip presses where the tissue is now: at full breath the point at rest (0, 0) has slid to (1, 0)
+    slid_push = deform(rest, 1.0, params(breathing_mm=0.0, breathing_slide_mm=(1.0, 0.0)), contacts=[(1.0, 0.0, 2.0)])
+    assert slid_push[0] == pytest.approx([1.0, 0.0, -1.0])
     assert np.array_equal(deform(rest, 1.0, params(rigid=True)), rest)
     slid = deform(rest, 1.0, params(breathing_slide_mm=(1.0, -2.0)))
     assert np.allclose(slid[:, :2], [[1.0, -2.0], [11.0, -2.0]])  # the whole organ slides at full breath
@@ -257,11 +260,14 @@ def test_a_handheld_camera_drifting_over_an_organ_step_follows_it_without_jumpin
 
     poses = camera_poses(spec, times, np.random.default_rng(0), organ_step)
     eye = poses[:, :3, 3]
-    assert (views[:, 0] > 4.0).any() and (views[:, 0] < 4.0).any()  # the drifting target crosses the step
-    # the drift itself moves the eye at most 3 x 6 mm x 2 pi x 0.3 Hz / 25 Hz ~ 1.4 mm a frame (two sinusoids
-    # of 0.5 drift_mm in x, y and distance), and the 19 mm step, averaged over 13 frames (0.5 s at 25 Hz: the
-    # mean over 6 frames either side), at most 19 / 13 mm more; the height under the target itself jumps 19 mm
-    assert np.linalg.norm(np.diff(eye, axis=0), axis=1).max() < 1.4 + 19 / 13
+    flat = camera_poses(spec, times, np.random.default_rng(0), lambda x, y: np.ones(np.shape(x)))[:, :3, 3]
+    under = organ_step(views[:, 0], views[:, 1])
+    assert np.abs(np.diff(under)).max() == 19.0  # the height under the drifting target jumps 19 mm
+    # the same drift over flat tissue at the bed's height: the eyes differ by the smoothed aim over the bed; a
+    # mean over 13 frames (6 either side: 0.25 s at 25 Hz) of heights of 1 or 20 mm moves at most 19/13 a frame
+    lift = eye[:, 2] - flat[:, 2]
+    assert np.allclose(eye[:, :2], flat[:, :2]) and lift.max() == pytest.approx(19.0)
+    assert np.abs(np.diff(lift)).max() <= 19 / 13 + 1e-9
     aim = eye + views[:, 2:3] * poses[:, :3, 2]  # the point the optical axis reaches at the view's distance
     assert np.all(aim[:, 2] >= organ_step(views[:, 0], views[:, 1]) - 1e-9)  # never nearer the tissue than that
     assert aim[views[:, 0] < 0, 2].min() == pytest.approx(1.0)  # and down to the bed away from the step
