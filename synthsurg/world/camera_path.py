@@ -41,10 +41,10 @@ CLEARANCE_MM = 15.0  # a lens stays at least this far above the tissue under it
 def aim_heights_mm(views: np.ndarray, surface_z: Callable, robotic: bool) -> np.ndarray:
     """Per view, the height it aims at over its target. Handheld and static paths keep the tissue under the
     target at their distance (a hand follows it): the rest height there (camera_poses smooths a hand's). A
-    robot moves between the views it is set to, keeping its distance to the tissue as a whole, so a target moving over an organ's flank or a gap
-    between organs does not dip the camera in and out with them: the rest height of the patch's middle, where
-    the first view looks, raised where the lens would otherwise come nearer than CLEARANCE_MM to the tissue
-    under it (a pile of loops)."""
+    robot moves between the views it is set to, keeping its distance to the tissue as a whole, so a target
+    moving over an organ's flank or a gap between organs does not dip the camera in and out with them: the
+    rest height of the patch's middle, where the first view looks, raised where the lens would otherwise come
+    nearer than CLEARANCE_MM to the tissue under it (a pile of loops)."""
     if not robotic:
         return surface_z(views[:, 0], views[:, 1])
     tilt, az = np.radians(views[:, 3]), np.radians(views[:, 4])
