@@ -67,6 +67,14 @@ def grid_height_mm(z: np.ndarray, size_mm: float, x, y) -> np.ndarray:
     return (1 - a) * (1 - b) * z[i, j] + a * (1 - b) * z[i, j + 1] + (1 - a) * b * z[i + 1, j] + a * b * z[i + 1, j + 1]
 
 
+def grid_nearest(values: np.ndarray, size_mm: float, x, y) -> np.ndarray:
+    """A grid's value (n x n over the patch, x along columns) at the grid point nearest (x, y), clamped to it."""
+    n = values.shape[0]
+    j, i = (np.clip(np.rint((np.asarray(c, np.float64) + size_mm / 2) / size_mm * (n - 1)), 0, n - 1).astype(np.int64)
+            for c in (x, y))
+    return values[i, j]
+
+
 def polar_patch(rings: int, sectors: int = RING_SECTORS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A unit disk as a centre vertex and `rings` rings (denser towards the rim): per vertex its radius
     r in [0, 1] and angle; faces wound counter-clockwise seen from +z."""

@@ -18,7 +18,7 @@ from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
-from synthsurg.world.organs import grid_height_mm
+from synthsurg.world.organs import grid_height_mm, grid_nearest
 from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.tools import GAUZE, SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
@@ -93,9 +93,7 @@ class World:
         top = self.tissue.top_part
         if top is None:
             return deform(rest_mm, t_s, self.deform)
-        n, size = self.tissue.grid, self.spec.tissue.size_mm
-        i, j = (np.clip(np.rint((rest_mm[:, k] + size / 2) / size * (n - 1)), 0, n - 1).astype(np.int64) for k in (1, 0))
-        which = top[i, j]
+        which = grid_nearest(top, self.spec.tissue.size_mm, rest_mm[:, 0], rest_mm[:, 1])
         out = np.empty_like(rest_mm)
         for k in np.unique(which):
             out[which == k] = deform(rest_mm[which == k], t_s, self._part_deform(self.tissue.parts[k]))
@@ -140,7 +138,7 @@ class World:
         for mesh, tp in zip(self.tool_meshes, self.passes):
             v, tip = tool_vertices(mesh, tp, t, surface_now)
             tools.append(v.astype(np.float32).astype(np.float64))
-            if tp.active(t):
+            if tp.active(t) and tp.touch_mm > 0:  # a pass that does not touch keeps its clearance over the tissue
                 depth = surface_now(tip[0], tip[1]) - tip[2]
                 if depth > 0:
                     contacts.append((float(tip[0]), float(tip[1]), float(depth)))
