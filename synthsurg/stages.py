@@ -28,7 +28,7 @@ from synthsurg.truth.keypoints import MaterialPoint
 from synthsurg.truth.video_truth import KeypointTruth, VideoTruth, can_be_scored, image_motion_px, keep_followable, \
     pick_points, smoke_seed, track_points_for
 from synthsurg.world.rig import ideal_view
-from synthsurg.world.timeline import World, build_world
+from synthsurg.world.timeline import World, build_world, subframe_offsets
 from synthsurg.writers import VIDEO_NAME, DenseSink, VideoSink, write_truth
 
 NEAR_DRAWS = 8  # keypoint draws in the middle of the view, where the instruments are aimed
@@ -46,13 +46,13 @@ def render_frame(renderer, world: World, f: int, exposure: float, motion_px: flo
     o = world.spec.optics
     if not (o.motion_blur_px and motion_px > o.motion_blur_px):
         return renderer.render_srgb8(f, exposure)
-    n = o.motion_blur_subframes
+    offsets = subframe_offsets(o)
     total = None
-    for j in range(n):
-        renderer.update(world.state(f, ((j + 0.5) / n - 0.5) * o.shutter))
+    for j, offset in enumerate(offsets):
+        renderer.update(world.state(f, offset))
         pair = renderer.render_srgb8(f * 32 + j, exposure)
         total = [p.astype(np.float32) for p in pair] if total is None else [t + p for t, p in zip(total, pair)]
-    return tuple((t / n + 0.5).astype(np.uint8) for t in total)  # type: ignore[return-value]
+    return tuple((t / len(offsets) + 0.5).astype(np.uint8) for t in total)  # type: ignore[return-value]
 
 
 def scored_frames_needed(spec: SceneSpec) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from synthsurg.render.cull import faces_in_view
 from synthsurg.render.mitsuba_env import import_mitsuba
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
@@ -69,17 +70,27 @@ def blood_uv_from_texture_uv(uv_from_xy: np.ndarray, size_mm: float) -> np.ndarr
 class MitsubaRenderer:
     """Renders a World's frames; also casts rays against the very geometry it renders."""
 
-    def __init__(self, world: World, views: tuple[IdealView, IdealView], spp: int, variant: str = "auto"):
+    def __init__(self, world: World, views: tuple[IdealView, IdealView], spp: int, variant: str = "auto",
+                 cull: bool = True):
+        """cull: build only the tissue faces the video's views can show (render.cull); False: all of them."""
         mi = import_mitsuba(variant)
         self.mi = mi
         self.world = world
         self.spp = spp
         self.width_px, self.height_px = world.rig.width_px, world.rig.height_px
         tissue = world.tissue
+        shown = faces_in_view(world, views) if cull else np.ones(len(tissue.faces), bool)
+        # per part built: (its index, the whole mesh's vertices and faces it holds); a part never in view is left out
+        self._parts: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._meshes = {}
         for i, part in enumerate(tissue.parts):
-            self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[part.vertices],
-                                                   tissue.faces[part.faces] - part.first_vertex, tissue.uv[part.vertices])
+            faces = part.first_face + np.flatnonzero(shown[part.faces])
+            if not len(faces):
+                continue
+            vertices = np.unique(tissue.faces[faces])
+            self._parts.append((i, vertices, faces))
+            self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[vertices],
+                                                   np.searchsorted(vertices, tissue.faces[faces]), tissue.uv[vertices])
         for i, tm in enumerate(world.tool_meshes):
             uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)]) if tm.uv is None \
                 else tm.uv  # its part's texel in PART_RGB, or its own texture's coordinates
@@ -95,24 +106,28 @@ class MitsubaRenderer:
                                     "film": self._film(2 * self.width_px), "sampler": self._sampler()})
         blood = self._blood_weight()
         materials = {}  # parts of one kind and texture share one material (its bitmaps loaded once)
-        keys = []
-        for i, part in enumerate(tissue.parts):
-            key = (part.kind, id(world.maps[i]))
+
+        def material(key: tuple, part: int):
             if key not in materials:
-                materials[key] = self._tissue_bsdf(i, blood)
+                materials[key] = self._tissue_bsdf(part, blood)
+            return materials[key]
+
+        for i, vertices, _ in self._parts:
+            part = tissue.parts[i]
+            key = (part.kind, id(world.maps[i]))
+            bsdf = material(key, i)
             mesh = self._meshes[part_key(i)]
-            if tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1:
+            if tissue.opacity is not None and tissue.opacity[vertices].min() < 1:
                 # translucent: its own look blended with the look of the part it lies on, by a per-vertex opacity
-                mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[part.vertices].astype(np.float32)))
-                own, under = key, keys[part.under]
-                key = own + (under,)
-                if key not in materials:
-                    materials[key] = mi.load_dict({"type": "blendbsdf", "bsdf_0": materials[under],
-                                                   "bsdf_1": materials[own],
-                                                   "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
-            keys.append(key)
+                mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[vertices].astype(np.float32)))
+                under = (tissue.parts[part.under].kind, id(world.maps[part.under]))
+                if key + (under,) not in materials:
+                    materials[key + (under,)] = mi.load_dict({
+                        "type": "blendbsdf", "bsdf_0": material(under, part.under), "bsdf_1": bsdf,
+                        "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
+                bsdf = materials[key + (under,)]
             scene[part_key(i)] = mesh
-            mesh.set_bsdf(materials[key])
+            mesh.set_bsdf(bsdf)
 
         def per_part(values) -> dict:  # one texel per part (the tool's uv picks its part's)
             img = np.array([values], np.float32)
@@ -139,8 +154,7 @@ class MitsubaRenderer:
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
         self._both = [s.id() for s in self.scene.sensors()].index(BOTH)
-        self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i in range(len(tissue.parts))]
-        self._face_offsets = np.array([p.first_face for p in tissue.parts], np.int64)
+        self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i, _, _ in self._parts]
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood = np.zeros((0, 0))  # the blood map last uploaded
@@ -167,10 +181,14 @@ class MitsubaRenderer:
         rough = tuple(float(np.clip(r / self.world.gloss, 0.01, 1.0)) for r in rough)
         bump_mm = spec.bump_mm if kind == "bed" else KIND_BUMP_MM[kind]
 
+        # one albedo texture object under both plastics: the kernel then looks it up once per sample, not
+        # twice (drjit merges the two identical look-ups), about 10 % of a tissue frame's render
+        albedo = mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
+                               "raw": False})
+
         def plastic(alpha: float) -> dict:
             return {"type": "roughplastic", "distribution": "ggx", "alpha": alpha, "int_ior": 1.38, "nonlinear": True,
-                    "diffuse_reflectance": {"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
-                                            "raw": False}}
+                    "diffuse_reflectance": albedo}
 
         def grey(img: np.ndarray, scale: float = 1.0) -> dict:
             return {"type": "bitmap", "bitmap": mi.Bitmap((img.astype(np.float32) * (scale / 255))[..., None]), "raw": True}
@@ -224,8 +242,8 @@ class MitsubaRenderer:
 
     def update(self, state: FrameState) -> None:
         mi, p = self.mi, self.params
-        for i, part in enumerate(self.world.tissue.parts):
-            self._upload(part_key(i), state.tissue_mm[part.vertices])
+        for i, vertices, _ in self._parts:
+            self._upload(part_key(i), state.tissue_mm[vertices])
         for i, v in enumerate(state.tools_mm):
             self._upload(tool_key(i), v)
         for name, pose in zip(SENSORS, (state.world_from_left, state.world_from_right)):
@@ -303,20 +321,21 @@ class MitsubaRenderer:
         dr.eval(pi)  # once: each read below would otherwise trace the rays again
         t = np.array(pi.t, np.float64)
         what = np.full(len(t), -1, np.int64)
-        part = np.full(len(t), -1, np.int64)
-        for i, ptr in enumerate(self._part_ptrs):
-            part[np.array(pi.shape == ptr, bool)] = i
-        what[part >= 0] = 0
+        with np.errstate(invalid="ignore"):  # a missed ray's triangle and (u, v) are undefined values, set below
+            prim = np.array(pi.prim_index).astype(np.int64)
+            uv = np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
+        face = np.full(len(t), -1, np.int64)
+        for (_, _, faces), ptr in zip(self._parts, self._part_ptrs):
+            on = np.array(pi.shape == ptr, bool)
+            what[on] = 0
+            face[on] = faces[prim[on]]  # the part's triangle -> the whole tissue mesh's
         for i, ptr in enumerate(self._tool_ptrs):
-            what[np.array(pi.shape == ptr, bool)] = i + 1
+            on = np.array(pi.shape == ptr, bool)
+            what[on] = i + 1
+            face[on] = prim[on]
         miss = what < 0
         t[miss] = np.inf
-        with np.errstate(invalid="ignore"):  # a missed ray's triangle and (u, v) are undefined values, set below
-            face = np.array(pi.prim_index).astype(np.int64)
-            uv = np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
-        on_tissue = part >= 0
-        face[on_tissue] += self._face_offsets[part[on_tissue]]  # the part's triangle -> the whole tissue mesh's
-        face[miss], uv[miss] = -1, 0.0
+        uv[miss] = 0.0
         return t, what, face, uv
 
     def first_hits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

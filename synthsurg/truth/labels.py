@@ -58,11 +58,15 @@ def label_frame(state: FrameState, points: list[MaterialPoint], faces: np.ndarra
     centres = np.stack([state.world_from_left[:3, 3], state.world_from_right[:3, 3]])
     light = state.world_from_light[:3, 3]
     blocked, what = _occlusion(centres, x_world, first_hits, spec.occlusion_tolerance_mm)
+    # occlusion is that of a camera that has the point in view: what no view shows is not built
+    # (render.cull), so a ray outside every view meets only part of the scene
+    in_view = np.stack([in_front & (uv[:, 0] >= 0) & (uv[:, 0] <= width_px - 1) & (uv[:, 1] >= 0) &
+                        (uv[:, 1] <= height_px - 1) for uv in (uv_l, uv_r)])
+    blocked &= in_view
     out = []
     for k in range(len(points)):
         reasons = []
-        inside = all(0 <= uv[k, 0] <= width_px - 1 and 0 <= uv[k, 1] <= height_px - 1 for uv in (uv_l, uv_r))
-        if not (inside and in_front[k]):
+        if not in_view[:, k].all():
             reasons.append("out_of_view")
         to_cams = centres - x_world[k]
         if np.any(to_cams @ normals[k] <= 0):

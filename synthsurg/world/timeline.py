@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from synthsurg.rng import child_rng, uniform
-from synthsurg.spec import SceneSpec
+from synthsurg.spec import OpticsSpec, SceneSpec
 from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
@@ -149,6 +149,14 @@ class World:
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
         blood = self.blood.image(t) if self.blood is not None else None
         return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), blood)
+
+
+def subframe_offsets(optics: OpticsSpec) -> tuple[float, ...]:
+    """The offsets (in frames) of a blurred frame's sub-frames, spread over the exposure; (0,) without blur."""
+    if not optics.motion_blur_px:
+        return (0.0,)
+    n = optics.motion_blur_subframes
+    return tuple(((j + 0.5) / n - 0.5) * optics.shutter for j in range(n))
 
 
 def build_world(spec: SceneSpec, seed: int, video: int) -> World:
