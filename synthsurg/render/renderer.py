@@ -28,7 +28,6 @@ TISSUE = "tissue"
 VERTICES = "{shape}.vertex_positions"
 SENSOR_TO_WORLD = "{sensor}.to_world"
 LIGHT_TO_WORLD = "light.to_world"
-BLOOD = "tissue.bsdf.weight.data"  # one blood map shared by every tissue part's material, reached through the bed
 # specular roughness (alpha) of the wet film and of dry tissue per organ kind (the bed's: tissue.roughness), before
 # the video's gloss divides it; and the relief of its bump map
 KIND_ROUGHNESS = {"solid": (0.02, 0.12), "bowel": (0.03, 0.16), "fat": (0.15, 0.40), "fascia": (0.06, 0.25)}
@@ -105,29 +104,39 @@ class MitsubaRenderer:
         scene[BOTH] = mi.load_dict({"type": "batch", **{name: scene[name] for name in SENSORS},
                                     "film": self._film(2 * self.width_px), "sampler": self._sampler()})
         blood = self._blood_weight()
-        materials = {}  # parts of one kind and texture share one material (its bitmaps loaded once)
+        self._blood_params = None if blood is None else mi.traverse(blood)  # its data is updated per frame
+        materials = {}  # parts of one look share one material (its bitmaps loaded once)
 
-        def material(key: tuple, part: int):
+        def translucent(i: int) -> bool:
+            return tissue.opacity is not None and tissue.opacity[tissue.parts[i].vertices].min() < 1
+
+        def look(i: int) -> tuple:  # kind and texture, and where translucent the look of the part it lies on
+            part = tissue.parts[i]
+            own = (part.kind, id(world.maps[i]))
+            return own + (look(part.under),) if translucent(i) and part.under != i else own
+
+        def plain(i: int):
+            key = look(i)[:2]
             if key not in materials:
-                materials[key] = self._tissue_bsdf(part, blood)
+                materials[key] = self._tissue_bsdf(i, blood)
+            return materials[key]
+
+        def material(i: int):
+            key = look(i)
+            if len(key) == 2:
+                return plain(i)
+            if key not in materials:  # its own look blended with the look under it, by its per-vertex opacity
+                materials[key] = mi.load_dict({"type": "blendbsdf", "bsdf_0": material(tissue.parts[i].under),
+                                               "bsdf_1": plain(i),
+                                               "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
             return materials[key]
 
         for i, vertices, _ in self._parts:
-            part = tissue.parts[i]
-            key = (part.kind, id(world.maps[i]))
-            bsdf = material(key, i)
             mesh = self._meshes[part_key(i)]
-            if tissue.opacity is not None and tissue.opacity[vertices].min() < 1:
-                # translucent: its own look blended with the look of the part it lies on, by a per-vertex opacity
+            if len(look(i)) > 2:
                 mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[vertices].astype(np.float32)))
-                under = (tissue.parts[part.under].kind, id(world.maps[part.under]))
-                if key + (under,) not in materials:
-                    materials[key + (under,)] = mi.load_dict({
-                        "type": "blendbsdf", "bsdf_0": material(under, part.under), "bsdf_1": bsdf,
-                        "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
-                bsdf = materials[key + (under,)]
             scene[part_key(i)] = mesh
-            mesh.set_bsdf(bsdf)
+            mesh.set_bsdf(material(i))
 
         def per_part(values) -> dict:  # one texel per part (the tool's uv picks its part's)
             img = np.array([values], np.float32)
@@ -250,7 +259,8 @@ class MitsubaRenderer:
             p[SENSOR_TO_WORLD.format(sensor=name)] = mi.Transform4f(pose @ CV_TO_MITSUBA_CAMERA)
         p[LIGHT_TO_WORLD] = mi.Transform4f(state.world_from_light)
         if state.blood is not None and not np.array_equal(state.blood, self._blood):
-            p[BLOOD] = mi.TensorXf(state.blood[..., None])
+            self._blood_params["data"] = mi.TensorXf(state.blood[..., None])
+            self._blood_params.update()
             self._blood = state.blood
         p.update()
 

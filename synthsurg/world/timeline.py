@@ -127,8 +127,9 @@ class World:
             out[part.vertices] = deform(rest[part.vertices], t_s, self._part_deform(part), contacts)
         return out
 
-    def state(self, frame: int, offset_frames: float = 0.0) -> FrameState:
-        """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur)."""
+    def state(self, frame: int, offset_frames: float = 0.0, blood: bool = True) -> FrameState:
+        """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur); blood=False
+        leaves out the blood map (None), which only the images need, for a pass over the geometry alone."""
         t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
         tools, contacts = [], []
 
@@ -147,8 +148,8 @@ class World:
         right = left @ np.linalg.inv(self.rig.right_from_left())
         light = left.copy()
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
-        blood = self.blood.image(t) if self.blood is not None else None
-        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), blood)
+        coverage = self.blood.image(t) if blood and self.blood is not None else None
+        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), coverage)
 
 
 def subframe_offsets(optics: OpticsSpec) -> tuple[float, ...]:

@@ -3,18 +3,22 @@
 import numpy as np
 import pytest
 
+from synthsurg.format.rectify import stereo_rectify
 from synthsurg.render.cull import faces_in_view, vertices_in_view
 from synthsurg.render.renderer import MitsubaRenderer
+from synthsurg.truth.keypoints import MaterialPoint, to_rectified
+from synthsurg.truth.labels import label_frame
 from synthsurg.world.rig import IdealView, ideal_view
 from synthsurg.world.timeline import build_world
 from tests.conftest import tiny_spec
 
 
 def test_a_vertex_counts_inside_the_view_grown_by_the_margin():
-    """Camera at the origin looking down +z, f 100 px, centre (50, 40), a 100 x 80 image: x / z = 0.55 lands
-    at u = 105, inside 99 + 0.1 * 100; x / z = 0.7 at u = 120, outside; behind the camera never counts."""
+    """Camera at the origin looking down +z, f 100 px, centre (50, 40), a 100 x 80 image, grown by a tenth of
+    its larger side (10 px) on every side: x / z = 0.55 lands at u = 105, inside 99 + 10; 0.7 at u = 120, outside;
+    y / z = -0.49 at v = -9, inside -10; -0.51 at v = -11, outside; behind the camera never counts."""
     view = IdealView(np.array([[100.0, 0, 50], [0, 100, 40], [0, 0, 1]]), None, None)
-    points = np.array([[0, 0, 10], [5.5, 0, 10], [7, 0, 10], [0, -4.5, 10], [0, -5.5, 10], [0, 0, -10]], float)
+    points = np.array([[0, 0, 10], [5.5, 0, 10], [7, 0, 10], [0, -4.9, 10], [0, -5.1, 10], [0, 0, -10]], float)
     assert vertices_in_view(points, np.eye(4), view, 100, 80).tolist() == [True, True, False, True, False, False]
     assert vertices_in_view(points, np.eye(4), view, 100, 80, margin=0.0).tolist() == \
         [True, False, False, False, False, False]
@@ -55,5 +59,34 @@ def test_culled_and_whole_scenes_show_the_same(wide_world):
             assert (b[1] == 0).mean() > 0.5  # mostly tissue, and the faces hit are all kept
             assert shown[b[2][b[1] == 0]].all()
             tools_seen += (b[1] > 0).sum()
-        assert np.abs(culled.render(5)[0] - whole.render(5)[0]).max() < 1e-6  # the same image (to float rounding)
+        for a, b in zip(culled.render(5), whole.render(5)):
+            # the same images: two renderers of the very same scene also differ at a few pixels (4-13 of 20480,
+            # by up to 3e-4 in linear RGB), so that much is allowed
+            differ = np.abs(a - b).max(axis=2)
+            assert (differ > 1e-6).mean() < 1e-3 and differ.max() < 1e-3
     assert tools_seen > 0  # a tool's triangles map back as before
+
+
+def test_labels_at_the_image_edge_are_those_of_the_whole_scene(wide_world):
+    """Points on the tissue within 4 px of the image's edge, and just outside it (their sphere patches'
+    rays reach past the edge): the same labels, reasons and hidden fractions with the culled scene."""
+    world, views = wide_world
+    rig = world.rig
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    culled = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    whole = MitsubaRenderer(world, views, 1, "llvm_ad_rgb", cull=False)
+    rng = np.random.default_rng(0)
+    state = world.state(17)
+    culled.update(state)
+    whole.update(state)
+    centroid = state.tissue_mm[world.tissue.faces].mean(axis=1)
+    _, uv, _, front = to_rectified(centroid, state.world_from_left, rect)
+    w, h = rig.width_px, rig.height_px
+    gap = np.minimum.reduce([uv[:, 0], w - 1 - uv[:, 0], uv[:, 1], h - 1 - uv[:, 1]])
+    edge = np.flatnonzero(front & (gap > -6) & (gap < 4))
+    faces = rng.choice(edge, size=min(150, len(edge)), replace=False)
+    points = [MaterialPoint(int(f), (1 / 3, 1 / 3, 1 / 3)) for f in faces]
+    a = label_frame(state, points, world.tissue.faces, rect, w, h, world.spec.truth, culled.first_hits, None)
+    b = label_frame(state, points, world.tissue.faces, rect, w, h, world.spec.truth, whole.first_hits, None)
+    assert sum(k.visible for k in b) >= 20 and sum(not k.visible for k in b) >= 20
+    assert a == b

@@ -64,3 +64,14 @@ def test_a_laid_swab_lies_on_the_breathing_tissue_and_the_grasper_presses_it_the
     # and the tissue there is dented to the tip: the rest point 1 mm behind it, moved, is at the tip's height
     moved = deform(np.array([[cx - 1.0, cy, 0.5 * (cx - 1.0) + 3.0]]), FULL_BREATH_S, BREATH, state.contacts)
     assert moved[0] == pytest.approx(tip) and depth == pytest.approx(0.05)
+
+
+def test_a_state_without_blood_is_the_same_geometry():
+    """state(blood=False) leaves out only the blood map: every vertex, tool and pose as with it."""
+    spec = tiny_spec(tools={"passes_per_min": [6.0, 6.0]}, blood={"bleeds_per_min": [300.0, 300.0], "offset_mm": [0, 2]})
+    world = build_world(spec, 0, 0)
+    full, bare = world.state(20), world.state(20, blood=False)
+    assert full.blood is not None and full.blood.max() > 0 and bare.blood is None
+    assert np.array_equal(full.tissue_mm, bare.tissue_mm) and len(full.tools_mm) == len(bare.tools_mm) > 0
+    assert all(np.array_equal(a, b) for a, b in zip(full.tools_mm, bare.tools_mm))
+    assert np.array_equal(full.world_from_left, bare.world_from_left) and full.contacts == bare.contacts
