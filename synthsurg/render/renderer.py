@@ -105,38 +105,13 @@ class MitsubaRenderer:
                                     "film": self._film(2 * self.width_px), "sampler": self._sampler()})
         blood = self._blood_weight()
         self._blood_params = None if blood is None else mi.traverse(blood)  # its data is updated per frame
-        materials = {}  # parts of one look share one material (its bitmaps loaded once)
-
-        def translucent(i: int) -> bool:
-            return tissue.opacity is not None and tissue.opacity[tissue.parts[i].vertices].min() < 1
-
-        def look(i: int) -> tuple:  # kind and texture, and where translucent the look of the part it lies on
-            part = tissue.parts[i]
-            own = (part.kind, id(world.maps[i]))
-            return own + (look(part.under),) if translucent(i) and part.under != i else own
-
-        def plain(i: int):
-            key = look(i)[:2]
-            if key not in materials:
-                materials[key] = self._tissue_bsdf(i, blood)
-            return materials[key]
-
-        def material(i: int):
-            key = look(i)
-            if len(key) == 2:
-                return plain(i)
-            if key not in materials:  # its own look blended with the look under it, by its per-vertex opacity
-                materials[key] = mi.load_dict({"type": "blendbsdf", "bsdf_0": material(tissue.parts[i].under),
-                                               "bsdf_1": plain(i),
-                                               "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
-            return materials[key]
-
+        materials: dict = {}  # parts of one look share one material (its bitmaps loaded once)
         for i, vertices, _ in self._parts:
             mesh = self._meshes[part_key(i)]
-            if len(look(i)) > 2:
+            if len(self._look(i)) > 2:
                 mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[vertices].astype(np.float32)))
             scene[part_key(i)] = mesh
-            mesh.set_bsdf(material(i))
+            mesh.set_bsdf(self._material(i, materials, blood))
 
         def per_part(values) -> dict:  # one texel per part (the tool's uv picks its part's)
             img = np.array([values], np.float32)
@@ -168,6 +143,27 @@ class MitsubaRenderer:
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood = np.zeros((0, 0))  # the blood map last uploaded
         self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
+
+    def _look(self, i: int) -> tuple:
+        """Part i's material key: its kind and texture, and where it is translucent the look of the part under it."""
+        tissue = self.world.tissue
+        part = tissue.parts[i]
+        own = (part.kind, id(self.world.maps[i]))
+        translucent = tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1
+        return own + (self._look(part.under),) if translucent and part.under != i else own
+
+    def _material(self, i: int, materials: dict, blood):
+        """Part i's BSDF, shared through `materials` by look: a translucent part's own look blended with the
+        look under it by its per-vertex opacity. (Methods, not closures: a recursive closure is a reference
+        cycle, which would keep every video's scene alive until the garbage collector runs.)"""
+        key = self._look(i)
+        if key[:2] not in materials:
+            materials[key[:2]] = self._tissue_bsdf(i, blood)
+        if key not in materials:
+            materials[key] = self.mi.load_dict({
+                "type": "blendbsdf", "bsdf_0": self._material(self.world.tissue.parts[i].under, materials, blood),
+                "bsdf_1": materials[key[:2]], "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
+        return materials[key]
 
     def _blood_weight(self):
         """The blood map (a texture every tissue part's material shares: all parts' uv are the bed's planar

@@ -366,3 +366,21 @@ def test_a_translucent_sheet_shows_what_it_lies_on():
     assert to_bare < 0.2 * np.abs(opaque[on_sheet] - bare[on_sheet]).mean()
     far = ~cv.dilate(on_sheet.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # no sample on the sheet
     assert np.allclose(clear[far], bare[far], rtol=1e-5, atol=1e-6)  # equal but for float rounding
+
+
+def test_a_renderer_is_freed_when_its_last_reference_goes(organ_scene):
+    """No reference cycle holds a renderer (and its scene's textures and meshes) until the garbage collector
+    runs: a process rendering video after video would otherwise keep several scenes alive (it kept about
+    100 MB more over 9 videos while the materials were built by recursive closures)."""
+    import gc
+    import weakref
+
+    world, views, _, _ = organ_scene
+    renderer = MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    gone = weakref.ref(renderer)
+    gc.disable()
+    try:
+        del renderer
+        assert gone() is None
+    finally:
+        gc.enable()
