@@ -28,8 +28,10 @@ from synthsurg.trackers import get_tracker
 MATCH = {"rigid-cadaver": ("test", "case_1"), "kidney-probe": ("validation", "case_2"),
          "nephrectomy-lowres": ("validation", "case_3"), "beating-heart": ("test", "case_4"),
          "handheld-abdomen": ("test", "case_5")}
-STATS = ("vel_2d_px_per_frame", "vel_3d_mm_per_frame", "distance_range_mm", "ignore_pct", "discontinuities", "ncc")
-PAPER_KEYS = ("vel_2d_px_per_frame", "vel_3d_mm_per_frame", "distance_range_mm", "ignore_pct", "discontinuities", "ncc")
+# ncc: zero-mean TM_CCOEFF_NORMED; ncc_ccorr: non-zero-mean TM_CCORR_NORMED (docs/presets.md: the paper's NCC, whose
+# definition it does not give, fits the second; both are printed against its one value)
+STATS = ("vel_2d_px_per_frame", "vel_3d_mm_per_frame", "distance_range_mm", "ignore_pct", "discontinuities", "ncc",
+         "ncc_ccorr")
 
 
 def main() -> None:
@@ -63,7 +65,7 @@ def main() -> None:
         sub, case = MATCH[name]
         ref = paper["dataset_characteristics"][sub][case]
         csrt = paper.get("csrt_test_cases", {}).get(case) if sub == "test" else None
-        cells = [f"{st[k]:.2f} ({ref[k]})" for k in STATS]
+        cells = [f"{st[k]:.3f} ({ref['ncc']})" if k == "ncc_ccorr" else f"{st[k]:.2f} ({ref[k]})" for k in STATS]
         rob = f"{scores.rob_2d:.3f}" + (f" ({csrt['rob_2d']})" if csrt else " (-)")
         acc = f"{scores.acc:.3f}" + (f" ({csrt['acc_2d']})" if csrt else " (-)")
         print(f"| {name} ({sub} {case}) | {spec.video.width_px}x{spec.video.height_px} | " + " | ".join(cells)

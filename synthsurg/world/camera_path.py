@@ -36,24 +36,37 @@ def pose_from_view(v: np.ndarray, aim_z_mm: float) -> np.ndarray:
 
 
 CLEARANCE_MM = 15.0  # a lens stays at least this far above the tissue under it
+HAND_FOLLOW_S = 0.5  # a hand rises this far ahead of the tissue under its target (and follows it over ~1.5 s)
+HAND_GAIN = 0.5  # of a change in the height under its target, a hand follows this much
 
 
-def aim_heights_mm(views: np.ndarray, surface_z: Callable, robotic: bool) -> np.ndarray:
-    """Per view, the height it aims at over its target. Handheld and static paths keep the tissue under the
-    target at their distance (a hand follows it): the rest height there (camera_poses smooths a hand's). A
-    robot moves between the views it is set to, keeping its distance to the tissue as a whole, so a target
-    moving over an organ's flank or a gap between organs does not dip the camera in and out with them: the
-    rest height of the patch's middle, where the first view looks, raised where the lens would otherwise come
-    nearer than CLEARANCE_MM to the tissue under it (a pile of loops)."""
-    if not robotic:
-        return surface_z(views[:, 0], views[:, 1])
+def _lens_floor_mm(views: np.ndarray, surface_z: Callable) -> np.ndarray:
+    """Per view, the lowest aim height that keeps its lens CLEARANCE_MM over the tissue under the lens (the
+    eye's (x, y) does not depend on the aim's height)."""
     tilt, az = np.radians(views[:, 3]), np.radians(views[:, 4])
     eye_xy = views[:, :2] + (views[:, 2] * np.sin(tilt))[:, None] * np.column_stack([np.cos(az), np.sin(az)])
-    under = surface_z(eye_xy[:, 0], eye_xy[:, 1])  # the eye's (x, y) does not depend on the aim's height
-    return np.maximum(surface_z(0.0, 0.0), under + CLEARANCE_MM - views[:, 2] * np.cos(tilt))
+    return surface_z(eye_xy[:, 0], eye_xy[:, 1]) + CLEARANCE_MM - views[:, 2] * np.cos(tilt)
 
 
-HAND_FOLLOW_S = 0.5  # a hand rises this far ahead of the tissue under its target (and follows it over ~1.5 s)
+def aim_heights_mm(views: np.ndarray, surface_z: Callable, path: str, frames: int = 1) -> np.ndarray:
+    """Per view, the height it aims at over its target.
+    - static: the rest height under the target.
+    - robotic: a robot moves between the views it is set to, keeping its distance to the tissue as a whole,
+      so a target moving over an organ's flank or a gap between organs does not dip the camera in and out
+      with them: the rest height of the patch's middle, where the first view looks.
+    - handheld: a hand keeps its working distance to what it looks at, but loosely. It follows the height
+      under its drifting target smoothly (smooth_rise over `frames`: it rises ahead of an organ's flank
+      rather than jumping up it, as that height steps by up to 14 mm from one frame to the next), and only
+      HAND_GAIN of the change since the first frame: an arm holds its height and corrects part of a change,
+      rather than riding every organ 40-50 mm up and down.
+    A moving camera is raised where its lens would otherwise come within CLEARANCE_MM of the tissue under
+    the lens (a pile of loops)."""
+    if path == "static":
+        return surface_z(views[:, 0], views[:, 1])
+    if path == "robotic":
+        return np.maximum(surface_z(0.0, 0.0), _lens_floor_mm(views, surface_z))
+    under = smooth_rise(surface_z(views[:, 0], views[:, 1]), frames)
+    return np.maximum(under[0] + HAND_GAIN * (under - under[0]), smooth_rise(_lens_floor_mm(views, surface_z), frames))
 
 
 def smooth_rise(heights_mm: np.ndarray, frames: int) -> np.ndarray:
@@ -135,16 +148,16 @@ def tremor_rotations(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Gener
     return np.stack([cv.Rodrigues(np.radians(a))[0] for a in angles])
 
 
+def _rate_hz(times_s: np.ndarray) -> float:
+    return 1.0 / (times_s[1] - times_s[0]) if len(times_s) > 1 else 1.0
+
+
 def camera_poses(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator,
                  surface_z: Callable) -> np.ndarray:
     """(n, 4, 4) world-from-left-camera poses, each aiming at its aim_heights_mm (surface_z takes arrays)."""
     views = camera_views(spec, times_s, rng)
     tremor = tremor_rotations(spec, times_s, rng)
-    aims = aim_heights_mm(views, surface_z, spec.path == "robotic")
-    if spec.path == "handheld" and len(times_s) > 1:
-        # a hand follows the tissue under its drifting target smoothly, rising ahead of an organ's flank rather
-        # than jumping up it (the height under the target steps by up to 14 mm from one frame to the next)
-        aims = smooth_rise(aims, max(1, round(HAND_FOLLOW_S / (times_s[1] - times_s[0]))))
+    aims = aim_heights_mm(views, surface_z, spec.path, max(1, round(HAND_FOLLOW_S * _rate_hz(times_s))))
     poses = np.stack([pose_from_view(v, z) for v, z in zip(views, aims)])
     poses[:, :3, :3] = poses[:, :3, :3] @ tremor
     return poses

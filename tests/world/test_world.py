@@ -231,8 +231,8 @@ def test_a_robotic_lens_keeps_its_clearance_over_a_pile_under_it_and_a_hand_foll
                       [0.0, 0.0, 20.0, 30.0, 270.0, 0.0]])  # lens 10 mm out the other way: over the bed
     assert CLEARANCE_MM == 15.0
     high = 60 + 15 - 20 * np.cos(np.radians(30))
-    assert aim_heights_mm(views, pile, True) == pytest.approx([1.0, 60 + 15 - 50, high, 1.0])
-    assert aim_heights_mm(views, pile, False) == pytest.approx([1.0, 60.0, 1.0, 1.0])  # the height under the target
+    assert aim_heights_mm(views, pile, "robotic") == pytest.approx([1.0, 60 + 15 - 50, high, 1.0])
+    assert aim_heights_mm(views, pile, "static") == pytest.approx([1.0, 60.0, 1.0, 1.0])  # the height under the target
     lens = pose_from_view(views[2], high)[:3, 3]
     assert lens == pytest.approx([0.0, 10.0, 75.0])  # 15 mm over the pile under it
 
@@ -247,9 +247,9 @@ def test_a_hand_lifts_the_scope_smoothly_and_ahead_of_what_it_must_clear():
     assert np.all(smooth_rise(heights, 2) >= heights)
 
 
-def test_a_handheld_camera_drifting_over_an_organ_step_follows_it_without_jumping():
+def test_a_handheld_camera_drifting_over_an_organ_step_follows_half_of_it_without_jumping():
     from synthsurg.spec import CameraSpec
-    from synthsurg.world.camera_path import camera_poses, camera_views
+    from synthsurg.world.camera_path import CLEARANCE_MM, HAND_GAIN, camera_poses, camera_views
 
     spec = CameraSpec(path="handheld", drift_mm=12.0, distance_mm=(60.0, 60.0), tremor_deg=0.0)
     times = np.arange(0, 30, 0.04)
@@ -262,15 +262,29 @@ def test_a_handheld_camera_drifting_over_an_organ_step_follows_it_without_jumpin
     eye = poses[:, :3, 3]
     flat = camera_poses(spec, times, np.random.default_rng(0), lambda x, y: np.ones(np.shape(x)))[:, :3, 3]
     under = organ_step(views[:, 0], views[:, 1])
-    assert np.abs(np.diff(under)).max() == 19.0  # the height under the drifting target jumps 19 mm
-    # the same drift over flat tissue at the bed's height: the eyes differ by the smoothed aim over the bed; a
-    # mean over 13 frames (6 either side: 0.25 s at 25 Hz) of heights of 1 or 20 mm moves at most 19/13 a frame
+    assert under[0] == 1.0 and np.abs(np.diff(under)).max() == 19.0  # starts on the bed; then jumps 19 mm
+    # the same drift over flat tissue at the bed's height: the eyes differ by half the smoothed height over
+    # the bed; a mean over 13 frames (6 either side: 0.25 s at 25 Hz) of heights of 1 or 20 mm moves at most
+    # 19/13 a frame, and the hand follows half of that
+    assert HAND_GAIN == 0.5
     lift = eye[:, 2] - flat[:, 2]
-    assert np.allclose(eye[:, :2], flat[:, :2]) and lift.max() == pytest.approx(19.0)
-    assert np.abs(np.diff(lift)).max() <= 19 / 13 + 1e-9
-    aim = eye + views[:, 2:3] * poses[:, :3, 2]  # the point the optical axis reaches at the view's distance
-    assert np.all(aim[:, 2] >= organ_step(views[:, 0], views[:, 1]) - 1e-9)  # never nearer the tissue than that
-    assert aim[views[:, 0] < 0, 2].min() == pytest.approx(1.0)  # and down to the bed away from the step
+    assert np.allclose(eye[:, :2], flat[:, :2]) and lift.min() == 0.0 and lift.max() == pytest.approx(9.5)
+    assert np.abs(np.diff(lift)).max() <= 9.5 / 13 + 1e-9
+    assert np.all(eye[:, 2] - organ_step(eye[:, 0], eye[:, 1]) >= CLEARANCE_MM)
+
+
+def test_a_hand_rises_over_a_pile_under_its_lens_beyond_what_it_would_follow():
+    from synthsurg.world.camera_path import aim_heights_mm
+
+    def pile(x, y):  # the bed at 1 mm, a pile of loops 60 mm tall beyond y = 4 mm
+        return np.where(np.asarray(y) > 4.0, 60.0, 1.0)
+
+    views = np.array([[0.0, y, 30.0, 0.0, 0.0, 0.0] for y in (0, 0, 10, 10, 10)])  # straight down from 30 mm
+    # the height under the target 1 1 60 60 60, the largest within a frame 1 60 60 60 60, half its rise
+    # followed: 1 30.5 30.5 30.5 30.5; but the lens must stay 15 mm over the pile: aim 60 + 15 - 30 = 45
+    assert aim_heights_mm(views, pile, "handheld", 1) == pytest.approx([1.0, 45.0, 45.0, 45.0, 45.0])
+    views[:, 2] = 50.0  # from 50 mm away, half the rise keeps the lens 30.5 + 50 - 60 = 20.5 mm over the pile
+    assert aim_heights_mm(views, pile, "handheld", 1) == pytest.approx([1.0, 30.5, 30.5, 30.5, 30.5])
 
 
 def test_a_needle_driver_pass_brings_its_needle_and_thread():
