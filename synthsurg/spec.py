@@ -105,6 +105,8 @@ class OrgansSpec:
     hue_deg: Range = _f((-11.0, 3.0), -180, 180, "domain randomisation per video: hue shift of every texture")
     saturation: Range = _f((0.85, 1.15), 0, 4, "per video: saturation gain of every texture")
     gloss: Range = _f((1.0, 1.6), 0.1, 10, "per video: divides every specular roughness (higher: glossier)")
+    vessel_density: Range = _f((0.5, 1.5), 0, 2, "per video: vessels per area, times each texture's own: taken off or "
+                               "painted again (turned and shifted) over patches covering |density - 1| of it")
 
 
 @dataclass(frozen=True)

@@ -1,1 +1,1 @@
-"""The tissue texture library, NAME_{albedo,roughness,bump}.png, shipped as package data (make_textures.py)."""
+"""The tissue texture library, NAME_{albedo,roughness,bump,vessels}.png, shipped as package data (make_textures.py)."""

@@ -1,4 +1,4 @@
-"""Writes the committed texture library: synthsurg/textures/NAME_{albedo,roughness,bump}.png, tiling;
+"""Writes the committed texture library: synthsurg/textures/NAME_{albedo,roughness,bump,vessels}.png, tiling;
 1024 px for the beds and the large organs (sharp capillaries at 1280x1024), 512 px for fat and fascia.
 
     python -m synthsurg.textures.make_textures [--out synthsurg/textures]
@@ -31,7 +31,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     for name in PALETTES:
         save_maps(library_maps(name), args.out, name)
-        print(f"wrote {args.out}/{name}_{{albedo,roughness,bump}}.png")
+        print(f"wrote {args.out}/{name}_{{albedo,roughness,bump,vessels}}.png")
 
 
 if __name__ == "__main__":

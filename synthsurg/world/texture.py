@@ -1,15 +1,16 @@
 """Procedural tissue appearance: albedo (mottled mucosa, a vessel network, fat, blood staining), a
-roughness map (wet film: sharp highlights; dry tissue: broad ones) and a bump map (fine relief).
+roughness map (wet film: sharp highlights; dry tissue: broad ones), a bump map (fine relief) and the vessel
+layer painted into the albedo (so that a video can paint more of it: `with_vessels`).
 
 Every map tiles (noise is synthesised on a torus by FFT, vessels wrap around the edges), so a video
 can place a library texture at its own offset and rotation. Deterministic from the generator.
-synthsurg/textures/make_textures.py writes the committed library (synthsurg/textures/NAME_{albedo,roughness,bump}.png).
+synthsurg/textures/make_textures.py writes the committed library (synthsurg/textures/NAME_{albedo,roughness,bump,vessels}.png).
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2 as cv
@@ -17,7 +18,7 @@ import numpy as np
 
 from synthsurg.spec import TEXTURES_DIR
 
-MAP_NAMES = ("albedo", "roughness", "bump")
+MAP_NAMES = ("albedo", "roughness", "bump", "vessels")
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ class TissueMaps:
     albedo: np.ndarray  # sRGB uint8 (H, W, 3), RGB
     roughness: np.ndarray  # uint8 (H, W): 0 wet film ... 255 dry tissue (the renderer's blend weight)
     bump: np.ndarray  # uint8 (H, W): relief height, 0 low ... 255 high
+    vessels: np.ndarray  # uint8 (H, W): the vessel layer, 255: the albedo there is 0.9 the vessel colour
 
 
 def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
@@ -172,7 +174,45 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     hsv[..., 0] = (hsv[..., 0] + hue_deg) % 360
     hsv[..., 1] = np.clip(hsv[..., 1] * saturation, 0, 1)
     rgb = cv.cvtColor(hsv, cv.COLOR_HSV2RGB)
-    return TissueMaps(np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8), maps.roughness, maps.bump)
+    return replace(maps, albedo=np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8))
+
+
+def vessel_patches(rng: np.random.Generator, size: int, share: float) -> np.ndarray:
+    """(size, size) weights in [0, 1] that tile: soft-edged patches, a few per tile, covering about `share`
+    of it (the noise's share quantile is their edge's middle). Drawn at an eighth of the size where that
+    divides it, and enlarged across the wrap-around so the patches tile too."""
+    step = 8 if size % 8 == 0 and size >= 64 else 1
+    noise = periodic_noise(rng, size // step, 2.0, 2)
+    if step > 1:
+        big = cv.resize(np.pad(noise, 1, mode="wrap"), (size + 2 * step,) * 2, interpolation=cv.INTER_LINEAR)
+        noise = big[step:step + size, step:step + size]
+    return np.clip((float(np.quantile(noise, share)) - noise) * 20 + 0.5, 0, 1)
+
+
+def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: float,
+                 rng: np.random.Generator) -> TissueMaps:
+    """The maps with about `density` times their vessels per area (domain randomisation; density in [0, 2]),
+    in soft patches, so the density also varies within an organ. Only the albedo changes (the vessels' relief
+    stays); it still tiles. density 1: the maps themselves.
+    - Above 1: a copy of their vessel layer, turned by a multiple of 90 degrees and shifted, painted in the
+      vessel colour over patches covering density - 1 of the tile.
+    - Below 1: the layer's paint taken off over patches covering 1 - density of it. The albedo was painted
+      as rest x (1 - 0.9 layer) + 0.9 layer x colour, so the rest is recovered where the layer is below 1 / 0.9
+      (to about 5 byte levels where it is 1; fat's septa, drawn over its vessels, are not undone)."""
+    if density == 1:
+        return maps
+    size = maps.vessels.shape[0]
+    layer = (maps.vessels.astype(np.float32) / 255)[..., None]
+    img, colour = maps.albedo.astype(np.float32) / 255, np.asarray(colour, np.float32)
+    if density > 1:
+        copy = np.roll(np.rot90(layer, int(rng.integers(1, 4))), tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1))
+        paint = 0.9 * copy * vessel_patches(rng, size, density - 1)[..., None]
+        img = img * (1 - paint) + colour * paint
+    else:
+        rest = np.clip((img - 0.9 * layer * colour) / (1 - 0.9 * layer), 0, 1)
+        kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))[..., None]
+        img = rest * (1 - kept) + colour * kept
+    return replace(maps, albedo=np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8))
 
 
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
@@ -208,7 +248,7 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
     def byte(x):
         return np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
 
-    return TissueMaps(byte(img), byte(1 - wet), byte(relief))
+    return TissueMaps(byte(img), byte(1 - wet), byte(relief), byte(v))
 
 
 def save_maps(maps: TissueMaps, folder: Path, name: str) -> None:

@@ -19,7 +19,8 @@ from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
 from synthsurg.world.organs import grid_height_mm, grid_nearest
-from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps
+from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps, \
+    with_vessels
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.tools import GAUZE, SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
 
@@ -168,10 +169,15 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     rig = make_rig(spec.rig, spec.video, rng("rig"))
     t = spec.tissue
     tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
+    bed_palette = t.palette if t.texture == "procedural" else t.texture  # the library's textures are its palettes'
     bed = tissue_maps(rng("texture"), t.texture_px, PALETTES[t.palette]) if t.texture == "procedural" else load_maps(t.texture)
     look = rng("appearance")  # domain randomisation, the same for every part of the video
-    hue, saturation, gloss = (uniform(look, r) for r in (spec.organs.hue_deg, spec.organs.saturation, spec.organs.gloss))
-    looks = {name: recolour(bed if name is None else load_maps(name), hue, saturation)
+    o = spec.organs
+    hue, saturation, gloss, density = (uniform(look, r) for r in (o.hue_deg, o.saturation, o.gloss, o.vessel_density))
+    vessels = rng("vessels")
+    looks = {name: recolour(with_vessels(bed if name is None else load_maps(name),
+                                         PALETTES[bed_palette if name is None else name].vessel, density, vessels),
+                            hue, saturation)
              for name in dict.fromkeys(p.texture for p in tissue.parts)}  # once per texture: parts share it
     maps = tuple(looks[p.texture] for p in tissue.parts)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz

@@ -3,7 +3,7 @@
 import numpy as np
 
 from synthsurg.textures import make_textures
-from synthsurg.world.texture import PALETTES, load_maps, periodic_noise, tissue_maps, vessel_mask
+from synthsurg.world.texture import MAP_NAMES, PALETTES, load_maps, periodic_noise, tissue_maps, vessel_mask
 
 
 def seam_step(img: np.ndarray) -> float:
@@ -24,7 +24,7 @@ def test_maps_tile_without_seams():
 def test_library_is_what_the_script_makes_and_maps_are_deterministic():
     for name in PALETTES:
         made, stored = make_textures.library_maps(name), load_maps(name)
-        for m in ("albedo", "roughness", "bump"):
+        for m in MAP_NAMES:
             assert np.array_equal(getattr(made, m), getattr(stored, m)), (name, m)
     a, b = (tissue_maps(np.random.default_rng(3), 64, PALETTES["heart"]) for _ in range(2))
     assert np.array_equal(a.albedo, b.albedo) and a.albedo.shape == (64, 64, 3) and a.bump.dtype == np.uint8
@@ -34,11 +34,57 @@ def test_recolour_turns_hue_and_scales_saturation():
     from synthsurg.world.texture import TissueMaps, recolour
 
     grey = np.zeros((2, 2), np.uint8)
-    red = TissueMaps(np.full((2, 2, 3), (255, 0, 0), np.uint8), grey, grey)
+    red = TissueMaps(np.full((2, 2, 3), (255, 0, 0), np.uint8), grey, grey, grey)
     assert recolour(red, 0.0, 1.0) is red
     assert np.array_equal(recolour(red, 120.0, 1.0).albedo[0, 0], (0, 255, 0))  # red turned by 120 deg: green
     assert np.array_equal(recolour(red, 0.0, 0.5).albedo[0, 0], (255, 128, 128))  # half the saturation: V (1 - S)
     assert recolour(red, 120.0, 1.0).roughness is grey  # only the albedo changes
+
+
+def test_the_vessel_layer_is_what_the_albedo_was_painted_with():
+    """Two palettes alike but for a white and a black vessel colour draw the same texture but for the vessels'
+    paint: their albedos differ by 0.9 x the layer in every channel (to the rounding of three byte values)."""
+    from dataclasses import replace
+
+    white, black = (tissue_maps(np.random.default_rng(1), 64, replace(PALETTES["kidney"], vessel=c))
+                    for c in ((1.0, 1.0, 1.0), (0.0, 0.0, 0.0)))
+    assert np.array_equal(white.vessels, black.vessels) and white.vessels.max() > 200
+    diff = white.albedo.astype(float) - black.albedo.astype(float)
+    assert np.abs(diff - 0.9 * white.vessels[..., None]).max() <= 1.5
+
+
+def test_vessel_patches_cover_their_share_and_tile():
+    from synthsurg.world.texture import vessel_patches
+
+    for share in (0.25, 0.5):
+        w = vessel_patches(np.random.default_rng(0), 256, share)
+        assert w.min() == 0.0 and w.max() == 1.0 and abs(w.mean() - share) < 0.03
+        assert seam_step(w) < 1.5 and seam_step(w.T) < 1.5
+
+
+def test_with_vessels_paints_a_turned_shifted_copy_of_the_layer_and_nothing_else():
+    from synthsurg.world.texture import TissueMaps, with_vessels
+
+    layer = np.zeros((64, 64), np.uint8)
+    layer[:, 10] = 255  # one vertical vessel
+    grey = np.full((64, 64, 3), 200, np.uint8)
+    grey[:, 10] = 20  # painted black: 200 x (1 - 0.9)
+    maps = TissueMaps(grey, layer, layer, layer)
+    assert with_vessels(maps, (0.0, 0.0, 0.0), 1.0, np.random.default_rng(0)) is maps
+    out = with_vessels(maps, (0.0, 0.0, 0.0), 2.0, np.random.default_rng(0))
+    assert out.roughness is maps.roughness and out.bump is maps.bump and out.vessels is maps.vessels
+    changed = np.argwhere(((out.albedo != 200) & (maps.albedo == 200)).any(axis=2))
+    turned = len(np.unique(changed[:, 0])) == 1  # turned by 90 or 270 degrees: a row; by 180: a column
+    line = changed[:, 0] if turned else changed[:, 1]
+    assert len(np.unique(line)) == 1 and len(changed) > 32  # one line, painted over most of it at density 2
+    # painted black with weight 0.9 x the patch weight, which is at least 0.5 at density 2: 200 x (1 - 0.45) at most
+    assert out.albedo[tuple(changed.T)].max() <= 110 and out.albedo.min() >= 2  # 20 x (1 - 0.9) where they cross
+    assert (out.albedo[:, 10] != maps.albedo[:, 10]).any(axis=1).sum() <= 1  # the vessel that was there stays
+    # density 0: the vessel's paint is taken off over patches covering all of it (weights 0.5 to 1): the column
+    # back to at least 200 x (1 - 0.9 x 0.5), the rest untouched
+    bare = with_vessels(maps, (0.0, 0.0, 0.0), 0.0, np.random.default_rng(0)).albedo
+    assert bare[:, 10].min() >= 110 and bare[:, 10].max() <= 200 and (bare[:, 10] == 200).mean() > 0.5
+    assert np.array_equal(np.delete(bare, 10, axis=1), np.delete(maps.albedo, 10, axis=1))
 
 
 def test_lobules_peak_at_their_centres_and_tile():

@@ -75,3 +75,20 @@ def test_a_state_without_blood_is_the_same_geometry():
     assert np.array_equal(full.tissue_mm, bare.tissue_mm) and len(full.tools_mm) == len(bare.tools_mm) > 0
     assert all(np.array_equal(a, b) for a, b in zip(full.tools_mm, bare.tools_mm))
     assert np.array_equal(full.world_from_left, bare.world_from_left) and full.contacts == bare.contacts
+
+
+def test_a_video_paints_its_drawn_vessel_density_into_every_texture_and_changes_nothing_else():
+    """organs.vessel_density 1: each organ's albedo is the library's (hue and saturation kept); 2: more vessel
+    paint, 0: less (darker and lighter on the whole), in the albedo alone; the same geometry and poses."""
+    from synthsurg.world.texture import load_maps
+
+    plain, dense, sparse = (build_world(tiny_spec(organs={"fat": 1, "vessel_density": [d, d], "hue_deg": [0, 0],
+                                                          "saturation": [1, 1]}), 0, 0) for d in (1.0, 2.0, 0.0))
+    assert len({p.texture for p in plain.tissue.parts}) >= 2  # the bed's texture and the fat's
+    for part, a, b, c in zip(plain.tissue.parts, plain.maps, dense.maps, sparse.maps):
+        if part.texture:  # the bed's is procedural here
+            assert np.array_equal(a.albedo, load_maps(part.texture).albedo)
+        more, less = (m.albedo.astype(int) - a.albedo.astype(int) for m in (b, c))
+        assert more.mean() < 0 < less.mean() and (more < -20).any() and (less > 20).any()
+        assert all(np.array_equal(getattr(m, k), getattr(a, k)) for m in (b, c) for k in ("bump", "roughness"))
+    assert np.array_equal(plain.poses, dense.poses) and np.array_equal(plain.tissue.vertices_mm, dense.tissue.vertices_mm)
