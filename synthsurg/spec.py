@@ -23,6 +23,7 @@ Range = tuple[float, float]
 _PACKAGE = Path(__file__).resolve().parent  # presets and textures are package data (pyproject.toml)
 SCENES_DIR = _PACKAGE / "scenes"
 TEXTURES_DIR = _PACKAGE / "textures"
+MAP_NAMES = ("albedo", "roughness", "bump", "vessels")  # a library texture: synthsurg/textures/NAME_{MAP}.png
 
 
 def _f(default, lo=None, hi=None, doc=""):
@@ -318,7 +319,7 @@ def spec_from_dict(raw: dict, source: str = "spec") -> SceneSpec:
     spec = _build(SceneSpec, raw, "", source)
     for key, texture in (("tissue.texture", spec.tissue.texture), ("organs.solid_texture", spec.organs.solid_texture)):
         if (texture != "procedural" or key != "tissue.texture") and not (
-                is_name(texture) and (TEXTURES_DIR / f"{texture}_albedo.png").is_file()):
+                is_name(texture) and all((TEXTURES_DIR / f"{texture}_{m}.png").is_file() for m in MAP_NAMES)):
             known = sorted(p.name.rsplit("_", 1)[0] for p in TEXTURES_DIR.glob("*_albedo.png"))
             raise InputError(f"{source}: {key} = {texture!r}: not in {TEXTURES_DIR} (procedural, {', '.join(known)})")
     v = spec.video

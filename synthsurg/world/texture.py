@@ -16,9 +16,7 @@ from pathlib import Path
 import cv2 as cv
 import numpy as np
 
-from synthsurg.spec import TEXTURES_DIR
-
-MAP_NAMES = ("albedo", "roughness", "bump", "vessels")
+from synthsurg.spec import MAP_NAMES, TEXTURES_DIR
 
 
 @dataclass(frozen=True)
@@ -180,7 +178,7 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
 def vessel_patches(rng: np.random.Generator, size: int, share: float) -> np.ndarray:
     """(size, size) weights in [0, 1] that tile: soft-edged patches, a few per tile, covering about `share`
     of it (the noise's share quantile is their edge's middle). Drawn at an eighth of the size where that
-    divides it, and enlarged across the wrap-around so the patches tile too."""
+    divides it and the size is at least 64, and enlarged across the wrap-around so the patches tile too."""
     step = 8 if size % 8 == 0 and size >= 64 else 1
     noise = periodic_noise(rng, size // step, 2.0, 2)
     if step > 1:
@@ -197,8 +195,9 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
     - Above 1: a copy of their vessel layer, turned by a multiple of 90 degrees and shifted, painted in the
       vessel colour over patches covering density - 1 of the tile.
     - Below 1: the layer's paint taken off over patches covering 1 - density of it. The albedo was painted
-      as rest x (1 - 0.9 layer) + 0.9 layer x colour, so the rest is recovered where the layer is below 1 / 0.9
-      (to about 5 byte levels where it is 1; fat's septa, drawn over its vessels, are not undone)."""
+      as rest x (1 - 0.9 layer) + 0.9 layer x colour, so the rest is recovered (to about 5 byte levels where
+      the layer is near 1; fat's septa, drawn over its vessels, are not undone). Outside the patches the
+      albedo is what it was: the rest is not clipped above 1 (where the painted byte was clipped at 255)."""
     if density == 1:
         return maps
     size = maps.vessels.shape[0]
@@ -209,7 +208,7 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
         paint = 0.9 * copy * vessel_patches(rng, size, density - 1)[..., None]
         img = img * (1 - paint) + colour * paint
     else:
-        rest = np.clip((img - 0.9 * layer * colour) / (1 - 0.9 * layer), 0, 1)
+        rest = np.maximum((img - 0.9 * layer * colour) / (1 - 0.9 * layer), 0)
         kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))[..., None]
         img = rest * (1 - kept) + colour * kept
     return replace(maps, albedo=np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8))

@@ -155,3 +155,17 @@ def test_lines_drawn_on_their_bounding_box_are_the_lines_drawn_on_the_whole_canv
             expected = np.maximum(expected, 0.7 * layer)
             _draw_max(canvas, line, thickness, 0.7)
         assert np.array_equal(canvas, expected) and (expected > 0.2).sum() > 60 * thickness
+
+
+def test_taking_vessels_off_leaves_the_albedo_outside_its_patches_even_where_a_byte_was_clipped():
+    from synthsurg.world.texture import TissueMaps, vessel_patches, with_vessels
+
+    layer = np.full((64, 64), 128, np.uint8)  # half a vessel's paint everywhere
+    albedo = np.zeros((64, 64, 3), np.uint8) + np.array([255, 100, 100], np.uint8)  # red clipped at 255
+    maps = TissueMaps(albedo, layer, layer, layer)
+    out = with_vessels(maps, (0.72, 0.2, 0.22), 0.5, np.random.default_rng(0)).albedo
+    w = vessel_patches(np.random.default_rng(0), 64, 0.5)  # the patches it drew
+    assert (w == 0).any() and (w == 1).any()
+    assert np.array_equal(out[w == 0], albedo[w == 0])  # the rest is 1.23 in red there, not clipped to 1
+    # where all of the paint comes off: green (100/255 - 0.9 x 0.502 x 0.2) / (1 - 0.9 x 0.502) x 255 = 140.4, blue 136.2
+    assert np.all(out[w == 1] == [255, 140, 136])

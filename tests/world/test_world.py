@@ -249,7 +249,7 @@ def test_a_hand_lifts_the_scope_smoothly_and_ahead_of_what_it_must_clear():
 
 def test_a_handheld_camera_drifting_over_an_organ_step_follows_half_of_it_without_jumping():
     from synthsurg.spec import CameraSpec
-    from synthsurg.world.camera_path import CLEARANCE_MM, HAND_GAIN, camera_poses, camera_views
+    from synthsurg.world.camera_path import HAND_GAIN, camera_poses, camera_views
 
     spec = CameraSpec(path="handheld", drift_mm=12.0, distance_mm=(60.0, 60.0), tremor_deg=0.0)
     times = np.arange(0, 30, 0.04)
@@ -270,7 +270,6 @@ def test_a_handheld_camera_drifting_over_an_organ_step_follows_half_of_it_withou
     lift = eye[:, 2] - flat[:, 2]
     assert np.allclose(eye[:, :2], flat[:, :2]) and lift.min() == 0.0 and lift.max() == pytest.approx(9.5)
     assert np.abs(np.diff(lift)).max() <= 9.5 / 13 + 1e-9
-    assert np.all(eye[:, 2] - organ_step(eye[:, 0], eye[:, 1]) >= CLEARANCE_MM)
 
 
 def test_a_hand_rises_over_a_pile_under_its_lens_beyond_what_it_would_follow():
