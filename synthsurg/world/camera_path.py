@@ -148,16 +148,13 @@ def tremor_rotations(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Gener
     return np.stack([cv.Rodrigues(np.radians(a))[0] for a in angles])
 
 
-def _rate_hz(times_s: np.ndarray) -> float:
-    return 1.0 / (times_s[1] - times_s[0]) if len(times_s) > 1 else 1.0
-
-
 def camera_poses(spec: CameraSpec, times_s: np.ndarray, rng: np.random.Generator,
                  surface_z: Callable) -> np.ndarray:
     """(n, 4, 4) world-from-left-camera poses, each aiming at its aim_heights_mm (surface_z takes arrays)."""
     views = camera_views(spec, times_s, rng)
     tremor = tremor_rotations(spec, times_s, rng)
-    aims = aim_heights_mm(views, surface_z, spec.path, max(1, round(HAND_FOLLOW_S * _rate_hz(times_s))))
+    follow = max(1, round(HAND_FOLLOW_S / (times_s[1] - times_s[0]))) if len(times_s) > 1 else 1
+    aims = aim_heights_mm(views, surface_z, spec.path, follow)
     poses = np.stack([pose_from_view(v, z) for v, z in zip(views, aims)])
     poses[:, :3, :3] = poses[:, :3, :3] @ tremor
     return poses
