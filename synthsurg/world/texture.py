@@ -73,6 +73,11 @@ class TissueMaps:
     vessels: np.ndarray  # uint8 (H, W): the vessel layer, 255: the albedo there is 0.9 the vessel colour
 
 
+def byte(x: np.ndarray) -> np.ndarray:
+    """Fractions in [0, 1] as rounded uint8 code values (clipped)."""
+    return np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
+
+
 def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
     """Tileable fractal noise in [0, 1]: random phases, amplitude ~ 1 / frequency^slope, no
     frequencies below `lowest` cycles per tile."""
@@ -161,7 +166,7 @@ def gauze_albedo(size: int = 256, period_px: int = 8, seed: int = 0) -> np.ndarr
     img = white * (0.72 + 0.28 * weave[..., None])
     soak = np.clip((periodic_noise(rng, size, 2.2, 1) - 0.55) * 5, 0, 1)[..., None]  # blood wicking in
     img = img * (1 - soak) + np.array([0.55, 0.06, 0.07], np.float32) * (0.8 + 0.2 * weave[..., None]) * soak
-    return np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8)
+    return byte(img)
 
 
 def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
@@ -172,7 +177,7 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     hsv[..., 0] = (hsv[..., 0] + hue_deg) % 360
     hsv[..., 1] = np.clip(hsv[..., 1] * saturation, 0, 1)
     rgb = cv.cvtColor(hsv, cv.COLOR_HSV2RGB)
-    return replace(maps, albedo=np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8))
+    return replace(maps, albedo=byte(rgb))
 
 
 def vessel_patches(rng: np.random.Generator, size: int, share: float) -> np.ndarray:
@@ -211,7 +216,7 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
         rest = np.maximum((img - 0.9 * layer * colour) / (1 - 0.9 * layer), 0)
         kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))[..., None]
         img = rest * (1 - kept) + colour * kept
-    return replace(maps, albedo=np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8))
+    return replace(maps, albedo=byte(img))
 
 
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
@@ -243,9 +248,6 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
         img = img * (0.8 + 0.2 * cells[..., None]) * (1 - 0.5 * septa) + 0.5 * septa * np.array([0.85, 0.55, 0.35], np.float32)
         relief = relief + 0.8 * palette.lobular * cells
     relief = (relief - relief.min()) / max(float(relief.max() - relief.min()), 1e-9)
-
-    def byte(x):
-        return np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
 
     return TissueMaps(byte(img), byte(1 - wet), byte(relief), byte(v))
 

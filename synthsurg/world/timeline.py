@@ -169,16 +169,19 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     rig = make_rig(spec.rig, spec.video, rng("rig"))
     t = spec.tissue
     tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
-    bed_palette = t.palette if t.texture == "procedural" else t.texture  # the library's textures are its palettes'
-    bed = tissue_maps(rng("texture"), t.texture_px, PALETTES[t.palette]) if t.texture == "procedural" else load_maps(t.texture)
+    procedural = t.texture == "procedural"
+    bed_palette = t.palette if procedural else t.texture  # the library's textures are named after their palettes
+    bed = tissue_maps(rng("texture"), t.texture_px, PALETTES[bed_palette]) if procedural else load_maps(t.texture)
     look = rng("appearance")  # domain randomisation, the same for every part of the video
     o = spec.organs
     hue, saturation, gloss, density = (uniform(look, r) for r in (o.hue_deg, o.saturation, o.gloss, o.vessel_density))
     vessels = rng("vessels")
-    looks = {name: recolour(with_vessels(bed if name is None else load_maps(name),
-                                         PALETTES[bed_palette if name is None else name].vessel, density, vessels),
-                            hue, saturation)
-             for name in dict.fromkeys(p.texture for p in tissue.parts)}  # once per texture: parts share it
+
+    def appearance(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's) as this video draws it
+        maps, palette = (bed, bed_palette) if name is None else (load_maps(name), name)
+        return recolour(with_vessels(maps, PALETTES[palette].vessel, density, vessels), hue, saturation)
+
+    looks = {name: appearance(name) for name in dict.fromkeys(p.texture for p in tissue.parts)}  # parts share one
     maps = tuple(looks[p.texture] for p in tissue.parts)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz
     world = World(spec, rig, tissue, maps, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
