@@ -20,7 +20,8 @@ from synthsurg.render.cull import faces_in_view
 from synthsurg.render.mitsuba_env import import_mitsuba
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
-from synthsurg.world.texture import gauze_albedo
+from synthsurg.world.soak import SOAK_TEXELS
+from synthsurg.world.texture import GAUZE_DRY, GAUZE_SOAKED, gauze_albedo
 from synthsurg.world.tools import GAUZE, PART_METALLIC, PART_RGB, PART_ROUGHNESS
 
 # parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
@@ -90,9 +91,13 @@ class MitsubaRenderer:
             self._parts.append((i, vertices, faces))
             self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[vertices],
                                                    np.searchsorted(vertices, tissue.faces[faces]), tissue.uv[vertices])
+        swabs = [i for i, tm in enumerate(world.tool_meshes) if tm.kind == GAUZE]
         for i, tm in enumerate(world.tool_meshes):
-            uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)]) if tm.uv is None \
-                else tm.uv  # its part's texel in PART_RGB, or its own texture's coordinates
+            if tm.kind == GAUZE:  # the n swabs side by side in u, as their stains lie in World.gauze_soak's map
+                uv = (tm.uv + [swabs.index(i), 0]) / [len(swabs), 1]
+            else:  # its part's texel in PART_RGB, or its own texture's coordinates
+                uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)]) if tm.uv is None \
+                    else tm.uv
             self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, uv)
         light = world.spec.light
         scene = {"type": "scene", "integrator": FRAME_INTEGRATOR,
@@ -118,13 +123,13 @@ class MitsubaRenderer:
             return {"type": "bitmap", "bitmap": mi.Bitmap(img if img.ndim == 3 else img[..., None]), "raw": True,
                     "filter_type": "nearest"}
 
+        self._soak_params = None  # the swabs' stain map, updated per frame where the world bleeds
         tool_bsdfs = {}  # one instance per look, shared by the tools: each instance costs every render call's trace
         for i, tm in enumerate(world.tool_meshes):
             look = "gauze" if tm.kind == GAUZE else "instrument"
             if look not in tool_bsdfs:
-                if look == "gauze":  # cotton: diffuse, both faces, a woven and blood-soaked texture
-                    bsdf = {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": {
-                        "type": "bitmap", "bitmap": mi.Bitmap(gauze_albedo()), "raw": False}}}
+                if look == "gauze":
+                    bsdf = self._gauze_bsdf(len(swabs))
                 else:
                     # steel, black insulation and plastic, per part: rough enough that the scope light alone shows
                     # the shape, the shaft smooth enough for a specular line along it; darker than tissue, since
@@ -142,6 +147,7 @@ class MitsubaRenderer:
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood = np.zeros((0, 0))  # the blood map last uploaded
+        self._soak = np.zeros((0, 0))  # and the stain map
         self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
 
     def _look(self, i: int) -> tuple:
@@ -174,6 +180,24 @@ class MitsubaRenderer:
         return mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(np.zeros((blood.texels, blood.texels, 1), np.float32)),
                              "raw": True, "wrap_mode": "clamp", "to_uv": mi.ScalarTransform4f(
                                  blood_uv_from_texture_uv(self.world.tissue.uv_from_xy, blood.size_mm))})
+
+    def _gauze_bsdf(self, swabs: int) -> dict:
+        """Cotton: diffuse, both faces, woven; where the world bleeds, blended per texel with blood-soaked cotton
+        by the swabs' stain map (updated per frame). The weave repeats once over each of the swabs side by side."""
+        mi = self.mi
+
+        def cotton(look) -> dict:
+            return {"type": "diffuse", "reflectance": {"type": "bitmap", "bitmap": mi.Bitmap(gauze_albedo(look)),
+                                                       "raw": False, "to_uv": mi.ScalarTransform4f(
+                                                           np.diag([swabs, 1.0, 1.0, 1.0]))}}
+
+        bsdf = cotton(GAUZE_DRY)
+        if self.world.blood is not None:
+            soak = mi.load_dict({"type": "bitmap", "raw": True, "wrap_mode": "clamp",
+                                 "bitmap": mi.Bitmap(np.zeros((SOAK_TEXELS, swabs * SOAK_TEXELS, 1), np.float32))})
+            self._soak_params = mi.traverse(soak)
+            bsdf = {"type": "blendbsdf", "weight": soak, "bsdf_0": bsdf, "bsdf_1": cotton(GAUZE_SOAKED)}
+        return {"type": "twosided", "bsdf": bsdf}
 
     def _tissue_bsdf(self, part: int, blood_weight):
         """Wet tissue: a plastic-like BSDF (water's film over a diffuse layer) blended per texel between a
@@ -258,6 +282,10 @@ class MitsubaRenderer:
             self._blood_params["data"] = mi.TensorXf(state.blood[..., None])
             self._blood_params.update()
             self._blood = state.blood
+        if state.soak is not None and not np.array_equal(state.soak, self._soak):
+            self._soak_params["data"] = mi.TensorXf(state.soak[..., None])
+            self._soak_params.update()
+            self._soak = state.soak
         p.update()
 
     def _render_both(self, seed: int):

@@ -155,18 +155,20 @@ def lobules(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
     return np.clip(1 - (dist / (0.8 * spacing)) ** 2, 0, 1).astype(np.float32)
 
 
-def gauze_albedo(size: int = 256, period_px: int = 8, seed: int = 0) -> np.ndarray:
-    """A gauze swab's sRGB uint8 albedo (tiling once over the swab): white cotton threads crossing every
-    period_px, the open weave between them a little darker, and a soaked region turning it red."""
-    rng = np.random.default_rng(seed)
+# a cotton thread's sRGB colour, and how dark the open weave between threads is against it: dry, and soaked
+# with blood (the gaps fill with it, so they darken less)
+GAUZE_DRY = ((0.93, 0.93, 0.90), 0.72)
+GAUZE_SOAKED = ((0.48, 0.05, 0.06), 0.78)
+
+
+def gauze_albedo(look: tuple = GAUZE_DRY, size: int = 256, period_px: int = 8) -> np.ndarray:
+    """A gauze swab's sRGB uint8 albedo (tiling once over the swab): threads of the look's colour crossing every
+    period_px, the open weave between them darker by its gap factor."""
+    colour, gap = look
     i = np.arange(size)
     thread = np.abs(((i % period_px) - period_px / 2) / (period_px / 2))  # 1 on a thread, 0 between
     weave = np.maximum.outer(thread, thread) ** 2
-    white = np.array([0.93, 0.93, 0.90], np.float32)
-    img = white * (0.72 + 0.28 * weave[..., None])
-    soak = np.clip((periodic_noise(rng, size, 2.2, 1) - 0.55) * 5, 0, 1)[..., None]  # blood wicking in
-    img = img * (1 - soak) + np.array([0.55, 0.06, 0.07], np.float32) * (0.8 + 0.2 * weave[..., None]) * soak
-    return byte(img)
+    return byte(np.array(colour, np.float32) * (gap + (1 - gap) * weave[..., None]))
 
 
 def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:

@@ -22,7 +22,9 @@ from synthsurg.world.organs import grid_height_mm, grid_nearest
 from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps, \
     with_vessels
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
-from synthsurg.world.tools import GAUZE, SUTURE, ToolMesh, ToolPass, sample_passes, tool_mesh, tool_vertices
+from synthsurg.world.soak import SOAK_STEP_S, sample_steps, soak_sample, stain
+from synthsurg.world.tools import GAUZE, GAUZE_GRID, SUTURE, ToolMesh, ToolPass, hang_mm, sample_passes, \
+    swabs_to_bleeding, tool_mesh, tool_vertices
 
 SURFACE_STEPS = 3  # at most this many fixed-point steps to the rest point under a moved (x, y)
 
@@ -38,6 +40,7 @@ class FrameState:
     world_from_light: np.ndarray  # spot light at the scope tip, looking along the view
     contacts: tuple[tuple[float, float, float], ...] = ()  # tool tips pressing the tissue: (x_mm, y_mm, depth_mm)
     blood: np.ndarray | None = None  # the blood map's coverage (world.blood), None without bleeding
+    soak: np.ndarray | None = None  # the swabs' stains (World.gauze_soak), None without bleeding or a swab
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +56,8 @@ class World:
     target_mm: np.ndarray  # where the camera first looks
     blood: BloodMap | None = None  # None: no bleeding in this video
     gloss: float = 1.0  # this video's specular roughness is divided by this
+    # the swabs' soak samples met so far, by (tool, step): a cache (each is a pure function of its time)
+    _soak_samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False)
 
     @property
     def n_frames(self) -> int:
@@ -70,14 +75,26 @@ class World:
     def surface_z(self, x, y, t_s: float | None = None):
         """Height of the topmost tissue at (x, y), a float or an array for arrays of points: at rest (bilinear
         on the bed's grid), or at time t_s as the tissue has moved there, before any tool dents it (what a tool
-        rides over and a swab or thread lies on). At t_s it is the height of the rest point that moves to (x, y),
-        found in fixed-point steps: the motion is smooth and a few mm. At an organ's rim, where the organ slides
-        away from or over what is beside it, the steps may settle on either side; the heights there are near
-        the bed's."""
+        rides over and a swab or thread lies on): the height of the rest point that moves to (x, y)."""
         env, size = self.tissue.envelope_mm, self.spec.tissue.size_mm
         if t_s is None or self.deform.rigid:
             z = grid_height_mm(env, size, x, y)
             return float(z) if np.ndim(z) == 0 else z
+        z = self._moved_under(x, y, t_s)[1][:, 2]
+        return float(z[0]) if np.ndim(x) == 0 else z.reshape(np.shape(x))
+
+    def rest_xy(self, x, y, t_s: float) -> np.ndarray:
+        """(n, 2) the rest (x, y) of the topmost tissue that has moved to each of the n points (x, y) at t_s."""
+        if self.deform.rigid:
+            return np.column_stack([np.ravel(x), np.ravel(y)]).astype(np.float64)
+        return self._moved_under(x, y, t_s)[0]
+
+    def _moved_under(self, x, y, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The rest points (n, 2) of the topmost surface that move to (x, y) at t_s, and where they are then
+        (n, 3), found in fixed-point steps: the motion is smooth and a few mm. At an organ's rim, where the
+        organ slides away from or over what is beside it, the steps may settle on either side; the heights
+        there are near the bed's."""
+        env, size = self.tissue.envelope_mm, self.spec.tissue.size_mm
         xy = np.column_stack([np.ravel(x), np.ravel(y)]).astype(np.float64)
         rest = xy.copy()
         for step in range(SURFACE_STEPS + 1):
@@ -86,8 +103,7 @@ class World:
             if step == SURFACE_STEPS or np.abs(miss).max() < 1e-4:  # within 0.1 um; a uniform slide takes one step
                 break
             rest += miss
-        z = moved[:, 2]
-        return float(z[0]) if np.ndim(x) == 0 else z.reshape(np.shape(x))
+        return rest, moved
 
     def _moved_surface(self, rest_mm: np.ndarray, t_s: float) -> np.ndarray:
         """Rest points of the topmost surface moved to time t_s, each with the part topmost at its grid point."""
@@ -128,9 +144,43 @@ class World:
             out[part.vertices] = deform(rest[part.vertices], t_s, self._part_deform(part), contacts)
         return out
 
+    def gauze_soak(self, t_s: float) -> np.ndarray | None:
+        """(SOAK_TEXELS, n SOAK_TEXELS) float32: the stain of each of the video's n swabs at t_s (world.soak),
+        side by side in tool order; None without bleeding or without a swab."""
+        swabs = [i for i, m in enumerate(self.tool_meshes) if m.kind == GAUZE]
+        if self.blood is None or not swabs:
+            return None
+        maps = []
+        for i in swabs:
+            tp = self.passes[i]
+            samples = [self._soak_sample(i, k) for k in sample_steps(tp.start_s, tp.start_s + tp.duration_s, t_s)]
+            if tp.active(t_s):
+                samples.append(self._soak_sample(i, t_s))
+            maps.append(stain(samples))
+        return np.concatenate(maps, axis=1)
+
+    def _soak_sample(self, tool: int, at) -> np.ndarray:
+        """Swab `tool`'s soak sample at step `at` of its pass (an int, cached) or at the time `at` (a float)."""
+        key = (tool, at) if isinstance(at, (int, np.integer)) else None
+        if key in self._soak_samples:
+            return self._soak_samples[key]
+        mesh, tp = self.tool_meshes[tool], self.passes[tool]
+        t = tp.start_s + at * SOAK_STEP_S if key else at
+
+        def surface_now(x, y):
+            return self.surface_z(x, y, t)
+
+        v, pinch = tool_vertices(mesh, tp, t, surface_now)
+        sample = soak_sample(v, GAUZE_GRID, tp.active(t) and hang_mm(pinch, surface_now) == 0,
+                             lambda x, y: self.rest_xy(x, y, t), lambda x, y: self.blood.at(x, y, t))
+        if key:
+            self._soak_samples[key] = sample
+        return sample
+
     def state(self, frame: int, offset_frames: float = 0.0, blood: bool = True) -> FrameState:
         """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur); blood=False
-        leaves out the blood map (None), which only the images need, for a pass over the geometry alone."""
+        leaves out the blood map and the swabs' stains (None), which only the images need, for a pass over the
+        geometry alone."""
         t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
         tools, contacts = [], []
 
@@ -150,7 +200,8 @@ class World:
         light = left.copy()
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
         coverage = self.blood.image(t) if blood and self.blood is not None else None
-        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), coverage)
+        soak = self.gauze_soak(t) if blood else None
+        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), coverage, soak)
 
 
 def subframe_offsets(optics: OpticsSpec) -> tuple[float, ...]:
@@ -198,8 +249,10 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     reach = 1.5 * spec.camera.distance_mm[1] * np.tan(np.radians(spec.rig.hfov_deg[1]) / 2) + 20
     passes = sample_passes(spec.tools, times[-1] + 1 / spec.video.fps_hz, target, reach, rng("tools"))
     meshes = tuple(tool_mesh(p.kind, spec.tools.shaft_radius_mm) for p in passes)
-    return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target,
-                 blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood")), gloss)
+    blood = blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood"))
+    if blood is not None:
+        passes = swabs_to_bleeding(passes, blood.bleeds)
+    return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target, blood, gloss)
 
 
 def blood_map(spec: SceneSpec, duration_s: float, target_mm: np.ndarray, surface_z, rng: np.random.Generator

@@ -1,5 +1,6 @@
 """Instruments (graspers and a clip applier whose jaws open and close, a hook cautery, a suction cannula,
-a needle driver holding a curved needle whose thread runs into the tissue, an ultrasound probe) and their passes.
+a needle driver holding a curved needle whose thread runs through a stitch in the tissue, an ultrasound
+probe) and their passes.
 
 A pass enters the field from outside, sweeps over (or beside) the target at a few mm height
 (optionally dipping to touch and push the tissue, optionally stopping there a while to work) and
@@ -33,6 +34,11 @@ GAUZE = "gauze"  # a gauze swab a grasper lays on the tissue and lifts off: an o
 GAUZE_MM, GAUZE_GRID, GAUZE_LIFT_MM = 24.0, 21, 0.3  # its side, vertices per side, and how far over the tissue
 NEEDLE_RADIUS_MM, NEEDLE_WIRE_MM, THREAD_MM = 6.0, 0.35, 0.2  # the needle's curve and wire, the thread's radius
 THREAD_RINGS, THREAD_SECTORS, NEEDLE_RINGS = 64, 6, 24
+# a stitch: of the thread's rings, those through the tissue and those of the loose end beyond it; the bite (from
+# where the thread goes in to where it comes out), how deep it runs, the loose end's length and how much of it
+# the pull draws through over a pass
+STITCH_RINGS, TAIL_RINGS = 8, 16
+BITE_MM, STITCH_DEPTH_MM, TAIL_MM, PULL = 5.0, 1.5, 18.0, 0.6
 CLEVIS_MM = 5.0  # the steel joint between the jaws' hinge and the shaft
 JAW_OPEN_DEG = {"grasper": 30.0, "maryland": 28.0, "clip_applier": 18.0}  # each jaw, fully open
 
@@ -208,31 +214,73 @@ def gauze_mesh() -> ToolMesh:
                     np.column_stack([u.ravel(), v.ravel()]))
 
 
+def hang_mm(pinch_mm: np.ndarray, surface_z) -> float:
+    """How far a swab pinched at pinch_mm hangs below the pinch before it reaches the tissue (0: laid flat)."""
+    return max(float(pinch_mm[2] - surface_z(pinch_mm[0], pinch_mm[1])) - GAUZE_LIFT_MM, 0.0)
+
+
 def gauze_vertices(mesh: ToolMesh, pinch_mm: np.ndarray, heading_rad: float, surface_z) -> np.ndarray:
     """The swab pinched at its middle at pinch_mm: the cloth within the pinch's height over the tissue hangs
     below it (flaring a little), the rest lies on the tissue around it, GAUZE_LIFT_MM over it; laid flat
     once the pinch is down (surface_z: the tissue's height now). Continuous where the hanging part meets the
-    tissue."""
+    tissue. Where an edge of the cloth would cut through the tissue (over an organ's shoulder) its ends are
+    raised to clear it, so the cloth spans the shoulder like a tent (clear_edges)."""
     c, s_ = np.cos(heading_rad), np.sin(heading_rad)
     q = mesh.vertices_mm[:, :2] @ np.array([[c, s_], [-s_, c]])  # the flat sheet's offsets, turned to the heading
     r = np.linalg.norm(q, axis=1)
     unit = q / np.maximum(r, 1e-9)[:, None]
-    h = max(float(pinch_mm[2] - surface_z(pinch_mm[0], pinch_mm[1])) - GAUZE_LIFT_MM, 0.0)
+    h = hang_mm(pinch_mm, surface_z)
     hanging = r <= h
     out_r = np.where(hanging, 0.25 * r, 0.25 * h + (r - h))
     xy = pinch_mm[:2] + unit * out_r[:, None]
     on_tissue = surface_z(xy[:, 0], xy[:, 1]) + GAUZE_LIFT_MM  # surface_z takes arrays of points
     z = np.where(hanging, np.maximum(pinch_mm[2] - r, on_tissue), on_tissue)
-    return np.column_stack([xy, z])
+    return clear_edges(np.column_stack([xy, z]), GAUZE_GRID, surface_z)
 
 
-def thread_line_mm(tail_mm: np.ndarray, anchor_mm: np.ndarray, sag: float) -> np.ndarray:
-    """The thread from the needle's tail to where it enters the tissue: a quadratic Bezier whose middle
-    control point hangs `sag` of the span below the chord (the thread droops over the tissue)."""
+def clear_edges(vertices_mm: np.ndarray, grid: int, surface_z) -> np.ndarray:
+    """A grid x grid sheet's vertices, each raised by the most that the middle of any of its edges (along
+    rows, columns and both diagonals) lies below GAUZE_LIFT_MM over the tissue: on a plane or a hollow
+    nothing moves; over a shoulder between two vertices both rise until that edge's middle clears it."""
+    g = vertices_mm.reshape(grid, grid, 3)
+    rise = np.zeros((grid, grid))
+    head, tail, every = slice(0, -1), slice(1, None), slice(None)
+    for a, b in (((every, head), (every, tail)), ((head, every), (tail, every)), ((head, head), (tail, tail)),
+                 ((head, tail), (tail, head))):
+        mid = (g[a] + g[b]) / 2
+        short = np.maximum(surface_z(mid[..., 0], mid[..., 1]) + GAUZE_LIFT_MM - mid[..., 2], 0)
+        np.maximum(rise[a], short, out=rise[a])
+        np.maximum(rise[b], short, out=rise[b])
+    return vertices_mm + np.column_stack([np.zeros((grid * grid, 2)), rise.ravel()])
+
+
+def thread_line_mm(tail_mm: np.ndarray, anchor_mm: np.ndarray, sag: float, rings: int) -> np.ndarray:
+    """The thread from the needle's tail to where it enters the tissue: a quadratic Bezier through `rings` points
+    whose middle control point hangs `sag` of the span below the chord (the thread droops over the tissue)."""
     span = np.linalg.norm(anchor_mm - tail_mm)
     mid = (tail_mm + anchor_mm) / 2 - np.array([0.0, 0.0, sag * span])
-    s = np.linspace(0, 1, THREAD_RINGS)[:, None]
+    s = np.linspace(0, 1, rings)[:, None]
     return (1 - s) ** 2 * tail_mm + 2 * s * (1 - s) * mid + s ** 2 * anchor_mm
+
+
+def thread_course_mm(needle_tail_mm: np.ndarray, tp: ToolPass, t_s: float, surface_z) -> np.ndarray:
+    """The thread's centre line (THREAD_RINGS points) at t_s through a stitch: from the needle's tail, drooping
+    to lie on the tissue, into it at the anchor, STITCH_DEPTH_MM deep at most through it, out at the stitch's
+    exit, and on as a loose end lying on the tissue away from the stitch, which the pull shortens from TAIL_MM
+    by PULL of it over the pass (surface_z: the tissue's height now; the stitch's x, y are held)."""
+    lie = THREAD_MM + 0.3  # a lying thread's centre over the tissue
+    a, b = np.array(tp.anchor_mm[:2]), np.array(tp.stitch_mm[:2])
+    free = thread_line_mm(needle_tail_mm, np.append(a, surface_z(a[0], a[1])), 0.25,
+                          THREAD_RINGS - STITCH_RINGS - TAIL_RINGS)
+    free[:-1, 2] = np.maximum(free[:-1, 2], surface_z(free[:-1, 0], free[:-1, 1]) + lie)  # over the tissue
+    s = np.arange(1, STITCH_RINGS + 1) / (STITCH_RINGS + 1)
+    through = a + np.outer(s, b - a)
+    through = np.column_stack([through, surface_z(through[:, 0], through[:, 1]) - STITCH_DEPTH_MM * np.sin(np.pi * s)])
+    pulled = np.clip((t_s - tp.start_s) / tp.duration_s, 0, 1)
+    s = np.linspace(0, 1, TAIL_RINGS)
+    loose = b + np.outer(s, (b - a) / np.linalg.norm(b - a)) * TAIL_MM * (1 - PULL * pulled)
+    loose = np.column_stack([loose, surface_z(loose[:, 0], loose[:, 1]) + np.where(s > 0, lie, 0.0)])
+    return np.concatenate([free, through, loose])
 
 
 @dataclass(frozen=True)
@@ -246,8 +294,8 @@ class ToolPass:
     touch_mm: float  # 0: passes over; > 0: dips this far below the tissue's surface (where it is then) mid-pass
     dwell_s: float = 0.0  # of duration_s, spent stopped mid-pass
     jaw_hz: float = 0.0  # the jaws open and close this often (0: they stay closed)
-    anchor_mm: tuple[float, float, float] | None = None  # suture: where its thread enters the tissue (x, y held;
-    # its height follows the tissue)
+    anchor_mm: tuple[float, float, float] | None = None  # suture: where its thread enters the tissue, and where
+    stitch_mm: tuple[float, float, float] | None = None  # it comes out again (x, y held; heights follow the tissue)
 
     SWAY_MM = 1.5  # a hand holding a tool still: it sways along the path by this much at SWAY_HZ
     SWAY_HZ = 0.5
@@ -316,8 +364,29 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
             passes.append(dataclasses.replace(passes[-1], kind=GAUZE))
         if kind == "needle_driver":  # its needle and thread, entering the tissue beside the target
             passes.append(dataclasses.replace(passes[-1], kind=SUTURE, touch_mm=0.0,
-                                              anchor_mm=tuple(map(float, over - 8.0 * d))))
+                                              anchor_mm=tuple(map(float, over - 8.0 * d)),
+                                              stitch_mm=tuple(map(float, over - (8.0 + BITE_MM) * d))))
     return passes
+
+
+def swabs_to_bleeding(passes: list[ToolPass], bleeds) -> list[ToolPass]:
+    """The passes with each swab (and the grasper that carries it, the pass before it) moved sideways so that
+    its pinch comes down on the nearest source still bleeding then (a swab is laid where it bleeds), if any.
+    bleeds: world.blood's (Bleed: x_mm, y_mm, radius_mm(t)); no random draw, so nothing else changes."""
+    out = list(passes)
+    for i, tp in enumerate(passes):
+        if tp.kind != GAUZE:
+            continue
+        t_mid = tp.start_s + tp.duration_s / 2
+        mid = (np.array(tp.entry_mm) + np.array(tp.exit_mm))[:2] / 2  # where the pinch comes down
+        sources = np.array([(b.x_mm, b.y_mm) for b in bleeds if b.radius_mm(t_mid) > 0]).reshape(-1, 2)
+        if not len(sources):
+            continue
+        shift = np.append(sources[np.argmin(np.linalg.norm(sources - mid, axis=1))] - mid, 0.0)
+        for k in (i - 1, i):
+            out[k] = dataclasses.replace(passes[k], entry_mm=tuple(map(float, passes[k].entry_mm + shift)),
+                                         exit_mm=tuple(map(float, passes[k].exit_mm + shift)))
+    return out
 
 
 def rotation_to(axis: np.ndarray) -> np.ndarray:
@@ -338,20 +407,15 @@ def tool_vertices(mesh: ToolMesh, tp: ToolPass, t_s: float, surface_z: Callable
     tip = tp.tip(t_s, surface_z)
     rot = rotation_to(np.array(tp.axis))
     if mesh.kind == SUTURE:
-        return suture_vertices(tip, rot, tp, surface_z), tip
+        return suture_vertices(tip, rot, tp, t_s, surface_z), tip
     if mesh.kind == GAUZE:  # pinched at the grasper's jaws, turned with its shaft
         return gauze_vertices(mesh, tip, float(np.arctan2(tp.axis[1], tp.axis[0])), surface_z), tip
     return mesh.opened(tp.jaw_deg(t_s)) @ rot.T + tip, tip
 
 
-def suture_vertices(tip_mm: np.ndarray, rot: np.ndarray, tp: ToolPass, surface_z) -> np.ndarray:
-    """The needle in the driver's jaws (at its tip, in its frame) and the thread from the needle's tail to the
-    anchor on the tissue (surface_z: its height now), drooping to lie over the tissue between them."""
+def suture_vertices(tip_mm: np.ndarray, rot: np.ndarray, tp: ToolPass, t_s: float, surface_z) -> np.ndarray:
+    """The needle in the driver's jaws (at its tip, in its frame) and the thread from the needle's tail through
+    its stitch (thread_course_mm; surface_z: the tissue's height now)."""
     needle = needle_line_mm() @ rot.T + tip_mm
-    ax, ay, _ = tp.anchor_mm
-    anchor = np.array([ax, ay, surface_z(ax, ay)])
-    line = thread_line_mm(needle[-1], anchor, 0.25)
-    under = surface_z(line[:, 0], line[:, 1]) + THREAD_MM + 0.3
-    line[:, 2] = np.maximum(line[:, 2], under)  # lies on the tissue rather than through it
     return np.concatenate([tube_vertices(needle, NEEDLE_WIRE_MM, THREAD_SECTORS),
-                           tube_vertices(line, THREAD_MM, THREAD_SECTORS)])
+                           tube_vertices(thread_course_mm(needle[-1], tp, t_s, surface_z), THREAD_MM, THREAD_SECTORS)])

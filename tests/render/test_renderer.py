@@ -327,6 +327,36 @@ def test_a_thread_or_swab_over_the_keypoint_occludes_it_as_what_it_is(kind):
     assert found >= 3
 
 
+def test_a_swab_laid_on_a_pool_turns_red_and_a_dry_one_stays_white():
+    """The swab's pixels (Mitsuba's own AOV) mid-lay: red where the world bleeds under it (its stain map, soaked
+    through over a pool wider than the swab), white cotton in the same world without blood."""
+    import dataclasses
+
+    from synthsurg.world.blood import Bleed, BloodMap
+
+    spec = tiny_spec(tools={"kind": "grasper", "gauze": 1.0, "dwell_s": [0.4, 0.4], "passes_per_min": 60,
+                            "pass_s": [0.9, 0.9], "height_mm": [2, 2], "offset_mm": [0, 0], "touch_fraction": 0.0},
+                     video={"n_frames": 24}, camera={"path": "static"}, motion={"rigid": True})
+    world, views, _, _ = setup(spec, seed=2)
+    tp = world.passes[1]
+    frame = int(round((tp.start_s + 0.5 * tp.duration_s) * spec.video.fps_hz))
+    size = spec.tissue.size_mm
+    pool = Bleed(*tp.tip(world.time_s(frame), world.surface_z)[:2], 0.0, 1.0e5, 30.0, 1.0, (1.0, 0.0), 100.0)
+    colours = []
+    for blood in (BloodMap((pool,), size, 64, np.zeros((64, 64))), None):
+        w = dataclasses.replace(world, blood=blood)
+        renderer = MitsubaRenderer(w, views, 2, "llvm_ad_rgb")
+        renderer.update(w.state(frame))
+        left, _ = renderer.render(0)
+        _, codes = renderer.render_aov(0)
+        swab = codes == 2  # tool 1, the swab
+        assert swab.sum() > 50
+        colours.append(left[swab].mean(axis=0))
+    (r, g, b), (r0, g0, b0) = colours
+    assert r > 5 * g and r > 5 * b  # soaked: blood red
+    assert g0 > 0.8 * r0 and b0 > 0.8 * r0  # dry: white
+
+
 def test_a_translucent_sheet_shows_what_it_lies_on():
     """A fascia sheet's look is blended with the part it lies on by its per-vertex opacity: at 0 its pixels
     are the bare scene's (the organ below shows through, 0.8 mm higher), at 1 its own, and at 0.5 exactly the

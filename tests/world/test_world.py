@@ -286,30 +286,44 @@ def test_a_hand_rises_over_a_pile_under_its_lens_beyond_what_it_would_follow():
     assert aim_heights_mm(views, pile, "handheld", 1) == pytest.approx([1.0, 30.5, 30.5, 30.5, 30.5])
 
 
-def test_a_needle_driver_pass_brings_its_needle_and_thread():
+def test_a_needle_driver_pass_brings_its_needle_and_thread_through_a_stitch():
     from synthsurg.spec import ToolsSpec
-    from synthsurg.world.tools import SUTURE, THREAD, THREAD_MM, needle_line_mm, rotation_to, sample_passes, \
-        suture_vertices, tool_mesh
+    from synthsurg.world.tools import BITE_MM, PULL, STITCH_DEPTH_MM, STITCH_RINGS, SUTURE, TAIL_MM, TAIL_RINGS, \
+        THREAD, THREAD_MM, needle_line_mm, rotation_to, sample_passes, suture_vertices, tool_mesh
 
     passes = sample_passes(ToolsSpec(kind="needle_driver", passes_per_min=(6.0, 6.0)), 10.0, np.zeros(3), 60.0,
                            np.random.default_rng(0))
     assert [p.kind for p in passes] == ["needle_driver", SUTURE]
     driver, suture = passes
-    assert suture.start_s == driver.start_s and suture.entry_mm == driver.entry_mm and suture.anchor_mm is not None
+    assert suture.start_s == driver.start_s and suture.entry_mm == driver.entry_mm
+    a, b = np.array(suture.anchor_mm[:2]), np.array(suture.stitch_mm[:2])
+    assert np.linalg.norm(b - a) == pytest.approx(BITE_MM)
     mesh = tool_mesh(SUTURE, 2.5)
-    t = driver.start_s + driver.duration_s / 2
 
     def flat(x, y):
-        return 0.0
+        return np.zeros(np.shape(x))
 
-    tip = driver.tip(t, flat)
-    v = suture_vertices(tip, rotation_to(np.array(driver.axis)), suture, flat)
-    assert v.shape == mesh.vertices_mm.shape  # the topology is fixed; only vertices move
-    thread = v[mesh.part == THREAD].reshape(-1, 6, 3).mean(axis=1)  # ring centres along the thread
+    def thread_at(t):
+        tip = driver.tip(t, flat)
+        v = suture_vertices(tip, rotation_to(np.array(driver.axis)), suture, t, flat)
+        assert v.shape == mesh.vertices_mm.shape  # the topology is fixed; only vertices move
+        return tip, v[mesh.part == THREAD].reshape(-1, 6, 3).mean(axis=1)  # ring centres along the thread
+
+    tip, thread = thread_at(driver.start_s + driver.duration_s / 2)
     needle_tail = needle_line_mm()[-1] @ rotation_to(np.array(driver.axis)).T + tip
     assert np.allclose(thread[0], needle_tail, atol=1e-6)
-    assert np.allclose(thread[-1][:2], suture.anchor_mm[:2]) and thread[-1][2] >= THREAD_MM  # on the tissue, not in it
-    assert thread[:, 2].min() >= THREAD_MM  # the whole thread lies over the (flat) tissue
+    enter = len(thread) - STITCH_RINGS - TAIL_RINGS - 1  # the ring where it goes into the (flat) tissue
+    free, through, loose = thread[:enter], thread[enter + 1:enter + 1 + STITCH_RINGS], thread[enter + 1 + STITCH_RINGS:]
+    assert free[:, 2].min() >= THREAD_MM  # from the needle it lies over the tissue
+    assert thread[enter] == pytest.approx([*a, 0.0], abs=1e-9) and loose[0] == pytest.approx([*b, 0.0], abs=1e-9)
+    s = np.arange(1, STITCH_RINGS + 1) / (STITCH_RINGS + 1)
+    assert through[:, 2] == pytest.approx(-STITCH_DEPTH_MM * np.sin(np.pi * s))  # through the tissue, under it
+    assert loose[1:, 2] == pytest.approx(THREAD_MM + 0.3)  # the loose end lies on the tissue beyond the exit
+    away = (b - a) / BITE_MM
+    for t, pulled in ((driver.start_s, 0.0), (driver.start_s + driver.duration_s / 2, 0.5),
+                      (driver.start_s + driver.duration_s, 1.0)):
+        loose = thread_at(t)[1][-TAIL_RINGS:]
+        assert loose[-1, :2] == pytest.approx(b + away * TAIL_MM * (1 - PULL * pulled))  # drawn in by the pull
 
 
 def test_a_gauze_swab_hangs_from_the_pinch_and_lies_flat_once_laid():
@@ -334,3 +348,40 @@ def test_a_gauze_swab_hangs_from_the_pinch_and_lies_flat_once_laid():
     passes = sample_passes(ToolsSpec(kind="grasper", gauze=1.0, passes_per_min=(6.0, 6.0), touch_fraction=0.0), 10.0,
                            np.zeros(3), 60.0, np.random.default_rng(0))
     assert [p.kind for p in passes] == ["grasper", GAUZE] and passes[0].touch_mm > 0  # it goes down to lay the swab
+
+
+def test_a_laid_swab_spans_a_shoulder_between_two_of_its_vertices():
+    """A 2 mm knob of tissue under the middle of one edge (its vertices 1.2 mm apart, both on flat tissue):
+    those two vertices rise 2 mm so that the edge clears it by the lift; every other vertex stays down."""
+    from synthsurg.world.tools import GAUZE, GAUZE_GRID, GAUZE_LIFT_MM, gauze_vertices, tool_mesh
+
+    mesh = tool_mesh(GAUZE, 2.5)  # vertex (i, j) at (-12 + 1.2 j, -12 + 1.2 i): (10, 10) at the origin
+
+    def knob(x, y):
+        return np.where(np.hypot(np.asarray(x) - 0.6, y) < 0.3, 2.0, 0.0)
+
+    laid = gauze_vertices(mesh, np.array([0.0, 0.0, GAUZE_LIFT_MM]), 0.0, knob)
+    raised = np.zeros(GAUZE_GRID * GAUZE_GRID, bool)
+    raised[[10 * GAUZE_GRID + 10, 10 * GAUZE_GRID + 11]] = True
+    assert np.allclose(laid[raised, 2], GAUZE_LIFT_MM + 2.0) and np.allclose(laid[~raised, 2], GAUZE_LIFT_MM)
+
+
+def test_a_swab_is_laid_on_the_nearest_source_still_bleeding_then():
+    import dataclasses
+
+    from synthsurg.world.blood import Bleed
+    from synthsurg.world.tools import GAUZE, ToolPass, swabs_to_bleeding
+
+    # a grasper carrying a swab over x from -10 to 10 at y = 0 (its pinch comes down at the origin, at 1 s),
+    # then a hook; no bleeding at 1 s but two sources: (5, 3) and, farther, (20, 0); (1, 1) starts later
+    grasper = ToolPass("grasper", 0.0, 2.0, (-10.0, 0.0, 5.0), (10.0, 0.0, 5.0), (0.0, 0.0, 1.0), 0.05, 1.0)
+    passes = [grasper, dataclasses.replace(grasper, kind=GAUZE), dataclasses.replace(grasper, kind="hook")]
+
+    def bleed(x, y, start_s):
+        return Bleed(x, y, start_s, 10.0, 3.0, 1.0, (1.0, 0.0), 50.0)
+
+    moved = swabs_to_bleeding(passes, (bleed(20.0, 0.0, 0.0), bleed(5.0, 3.0, 0.5), bleed(1.0, 1.0, 1.5)))
+    for tp in moved[:2]:
+        assert tp.entry_mm == pytest.approx((-5.0, 3.0, 5.0)) and tp.exit_mm == pytest.approx((15.0, 3.0, 5.0))
+    assert moved[2] == passes[2]
+    assert swabs_to_bleeding(passes, (bleed(1.0, 1.0, 1.5),)) == passes  # nothing bleeds yet at 1 s
