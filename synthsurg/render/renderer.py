@@ -14,10 +14,12 @@ own sensors (scene.sensors()[0] and [1]), the very objects the batch renders thr
 
 from __future__ import annotations
 
+import cv2 as cv
 import numpy as np
 
 from synthsurg.render.cull import faces_in_view
 from synthsurg.render.mitsuba_env import import_mitsuba
+from synthsurg.world.charts import rest_points
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
 from synthsurg.world.soak import SOAK_TEXELS
@@ -39,6 +41,7 @@ SENSORS = ("left", "right")
 # never hits, so BSDF samples add nothing to the image but their cost (a second ray and the BSDF's sampling)
 FRAME_INTEGRATOR = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
 BOTH = "both"  # the batch sensor of the two views
+PLANAR, CHARTED = "planar", "charted"  # a tissue part's uv: the bed's planar map, or its own chart in the atlas
 CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
 
 
@@ -108,15 +111,20 @@ class MitsubaRenderer:
         # both views side by side in one film (exactly 2W wide: the batch resizes its children's films to its share)
         scene[BOTH] = mi.load_dict({"type": "batch", **{name: scene[name] for name in SENSORS},
                                     "film": self._film(2 * self.width_px), "sampler": self._sampler()})
-        blood = self._blood_weight()
-        self._blood_params = None if blood is None else mi.traverse(blood)  # its data is updated per frame
+        # the blood map over the planar map, and over the atlas of the parts with their own charts: per frame, the
+        # first as it is, the second remapped from it (self._atlas_maps)
+        self._blood = {PLANAR: self._blood_weight(), CHARTED: None}
+        self._atlas_maps = None
+        if self._blood[PLANAR] is not None and any(tissue.charted or ()):
+            self._blood[CHARTED], self._atlas_maps = self._atlas_blood()
+        self._blood_params = {k: mi.traverse(b) for k, b in self._blood.items() if b is not None}
         materials: dict = {}  # parts of one look share one material (its bitmaps loaded once)
         for i, vertices, _ in self._parts:
             mesh = self._meshes[part_key(i)]
-            if len(self._look(i)) > 2:
+            if self._look(i)[3] is not None:
                 mesh.add_attribute("vertex_opacity", 1, mi.Float(tissue.opacity[vertices].astype(np.float32)))
             scene[part_key(i)] = mesh
-            mesh.set_bsdf(self._material(i, materials, blood))
+            mesh.set_bsdf(self._material(i, materials))
 
         def per_part(values) -> dict:  # one texel per part (the tool's uv picks its part's)
             img = np.array([values], np.float32)
@@ -146,34 +154,54 @@ class MitsubaRenderer:
         self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i, _, _ in self._parts]
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
-        self._blood = np.zeros((0, 0))  # the blood map last uploaded
+        self._blood_last = np.zeros((0, 0))  # the blood map last uploaded
         self._soak = np.zeros((0, 0))  # and the stain map
         self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
 
-    def _look(self, i: int) -> tuple:
-        """Part i's material key: its kind and texture, and where it is translucent the look of the part under it."""
+    def _look(self, i: int, planar: bool = False) -> tuple:
+        """Part i's material key (kind, texture, map, under): its kind and texture; whether its uv is the bed's
+        planar map or its own chart's (PLANAR, CHARTED; planar: as drawn on a translucent sheet over it, whose uv
+        is the planar map); and where it is translucent the key of the part under it, else None."""
         tissue = self.world.tissue
         part = tissue.parts[i]
-        own = (part.kind, id(self.world.maps[i]))
-        translucent = tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1
-        return own + (self._look(part.under),) if translucent and part.under != i else own
+        charted = not planar and tissue.charted is not None and tissue.charted[i]
+        own = (part.kind, id(self.world.maps[i]), CHARTED if charted else PLANAR)
+        translucent = tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1 and part.under != i
+        return own + (self._look(part.under, planar=True) if translucent else None,)
 
-    def _material(self, i: int, materials: dict, blood):
+    def _material(self, i: int, materials: dict, planar: bool = False):
         """Part i's BSDF, shared through `materials` by look: a translucent part's own look blended with the
         look under it by its per-vertex opacity. (Methods, not closures: a recursive closure is a reference
         cycle, which would keep every video's scene alive until the garbage collector runs.)"""
-        key = self._look(i)
-        if key[:2] not in materials:
-            materials[key[:2]] = self._tissue_bsdf(i, blood)
+        key = self._look(i, planar)
+        own = key[:3] + (None,)
+        if own not in materials:
+            materials[own] = self._tissue_bsdf(i, self._blood[key[2]])
         if key not in materials:
             materials[key] = self.mi.load_dict({
-                "type": "blendbsdf", "bsdf_0": self._material(self.world.tissue.parts[i].under, materials, blood),
-                "bsdf_1": materials[key[:2]], "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
+                "type": "blendbsdf", "bsdf_0": self._material(self.world.tissue.parts[i].under, materials, True),
+                "bsdf_1": materials[own], "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
         return materials[key]
 
+    def _atlas_blood(self):
+        """The blood map over the atlas of the parts' own charts (texel_mm of the world's blood map a texel), and
+        the remap that fills it from the world's map each frame: per texel, the world map's texel at the rest
+        point there (charts.rest_points; none, where no chart covers it)."""
+        mi, blood, tissue = self.mi, self.world.blood, self.world.tissue
+        faces = np.concatenate([tissue.faces[p.faces] for p, c in zip(tissue.parts, tissue.charted) if c])
+        atlas_mm = tissue.uv / tissue.texture_per_mm
+        width_mm, height_mm = atlas_mm[np.unique(faces)].max(axis=0)
+        w, h = (max(int(np.ceil(extent / blood.texel_mm)), 2) for extent in (width_mm, height_mm))
+        rest = rest_points(atlas_mm, tissue.vertices_mm[:, :2], faces, blood.texel_mm, (h, w))
+        maps = np.nan_to_num((rest + blood.size_mm / 2) / blood.texel_mm - 0.5, nan=-2.0).astype(np.float32)
+        scale = 1 / (tissue.texture_per_mm * blood.texel_mm)  # uv -> texels -> this map's 0 to 1
+        texture = mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(np.zeros((h, w, 1), np.float32)), "raw": True,
+                                "wrap_mode": "clamp", "to_uv": mi.ScalarTransform4f(np.diag([scale / w, scale / h, 1, 1]))})
+        return texture, (maps[..., 0], maps[..., 1])
+
     def _blood_weight(self):
-        """The blood map (a texture every tissue part's material shares: all parts' uv are the bed's planar
-        map of the rest (x, y)); None without bleeding."""
+        """The blood map over the bed's planar map of the rest (x, y) (a texture the materials of every part
+        without a chart of its own share); None without bleeding."""
         mi, blood = self.mi, self.world.blood
         if blood is None:
             return None
@@ -278,10 +306,13 @@ class MitsubaRenderer:
         for name, pose in zip(SENSORS, (state.world_from_left, state.world_from_right)):
             p[SENSOR_TO_WORLD.format(sensor=name)] = mi.Transform4f(pose @ CV_TO_MITSUBA_CAMERA)
         p[LIGHT_TO_WORLD] = mi.Transform4f(state.world_from_light)
-        if state.blood is not None and not np.array_equal(state.blood, self._blood):
-            self._blood_params["data"] = mi.TensorXf(state.blood[..., None])
-            self._blood_params.update()
-            self._blood = state.blood
+        if state.blood is not None and not np.array_equal(state.blood, self._blood_last):
+            for k, params in self._blood_params.items():
+                img = state.blood if k == PLANAR else cv.remap(state.blood, *self._atlas_maps, cv.INTER_LINEAR,
+                                                               borderMode=cv.BORDER_CONSTANT, borderValue=0)
+                params["data"] = mi.TensorXf(img[..., None])
+                params.update()
+            self._blood_last = state.blood
         if state.soak is not None and not np.array_equal(state.soak, self._soak):
             self._soak_params["data"] = mi.TensorXf(state.soak[..., None])
             self._soak_params.update()

@@ -12,8 +12,10 @@ the surface the truth tracks).
 All parts are concatenated into one TissueMesh (faces indexed over all vertices), so the ground truth
 treats every part alike: a keypoint is a material point of any part. `envelope_mm` is the rest height
 of the topmost surface on the bed's grid (what the camera aims at; moved to a frame's time, what a tool
-rides over: World.surface_z), and `top_part` which part that is. Texture
-coordinates of every part are the bed's planar map of the rest (x, y), so one blood map serves all.
+rides over: World.surface_z), and `top_part` which part that is. Texture coordinates of a part are the
+bed's planar map of the rest (x, y), or for a solid organ or a bowel loop its own chart (world.charts: over
+and down the dome; along and around the loop), over which the renderer lays the blood map through the
+rest points of the chart's texels.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 
 from synthsurg.rng import uniform
 from synthsurg.spec import OrgansSpec
+from synthsurg.world.charts import dome_chart_mm, tube_chart_mm
 
 SINK_MM = 1.0  # a solid organ's rim lies this far below the bed (no crack between them)
 FASCIA_LIFT_MM = 0.8  # a fascia sheet's height over what lies below it
@@ -125,6 +128,16 @@ class Solid:
         x, y = _ellipse_xy(self.centre_mm, self.half_axes_mm, self.angle_rad, radius * (1 - 1e-9), angle)
         return np.stack([x, y, self.top(x, y, below)], 1), faces
 
+    def chart(self, vertices_mm: np.ndarray, below) -> np.ndarray:
+        """(n_vertices, 2) the organ's own texture chart coordinates: azimuthal equidistant about its footprint's
+        centre (charts.dome_chart_mm: no stretch down its steep rim)."""
+        (a, b), turn = self.half_axes_mm, self.angle_rad
+
+        def footprint(angle):
+            return 1 / np.hypot(np.cos(angle - turn) / a, np.sin(angle - turn) / b)
+
+        return dome_chart_mm(vertices_mm[:, :2], self.centre_mm, footprint, lambda x, y: self.top(x, y, below))
+
 
 @dataclass(frozen=True)
 class Bowel:
@@ -161,9 +174,13 @@ class Bowel:
         out = h.max(axis=1) if h.shape[1] else np.full(len(x), -np.inf)
         return np.where(np.isfinite(out), out, np.nan)
 
+    def _kept(self) -> np.ndarray:
+        """Which centre points carry a ring (the ends are closed by a fan to the last one)."""
+        return self.radii() > 0.25 * self.radius_mm
+
     def mesh(self, below):
         c, rho, cz = self.centre_xy_mm, self.radii(), self.centre_z(below)
-        keep = rho > 0.25 * self.radius_mm  # ends closed by a fan to the last centre point
+        keep = self._kept()
         c, rho, cz = c[keep], rho[keep], cz[keep]
         t = np.gradient(c, axis=0)
         t /= np.linalg.norm(t, axis=1, keepdims=True)
@@ -181,6 +198,15 @@ class Bowel:
                  np.stack([np.full(k, n * k), (j + 1) % k, j], 1), np.stack([np.full(k, n * k + 1), (n - 1) * k + j,
                                                                            (n - 1) * k + (j + 1) % k], 1)]
         return v, outward(v, np.concatenate(faces).astype(np.int64))
+
+    def chart(self, vertices_mm: np.ndarray, below) -> np.ndarray:
+        """(n_vertices, 2) the loop's own texture chart coordinates (charts.tube_chart_mm); its end caps'
+        centres at their rings' along and halfway round."""
+        k = TUBE_SECTORS
+        rings = vertices_mm[:-2].reshape(-1, k, 3)
+        chart = tube_chart_mm(rings, self.radius_mm).reshape(len(rings), k, 2)
+        caps = np.column_stack([chart[[0, -1], 0, 0], np.full(2, np.pi * self.radius_mm)])
+        return np.concatenate([chart.reshape(-1, 2), caps])
 
 
 @dataclass(frozen=True)
@@ -304,9 +330,11 @@ def sample_organs(spec: OrgansSpec, rng: np.random.Generator) -> list[tuple[str,
 
 def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_mm: float, spec: OrgansSpec,
             solid_texture: str, rng: np.random.Generator):
-    """Bed plus organs: (vertices, faces, parts, envelope_mm, top_part, opacity), the organs drawn from rng.
-    Each organ lies on the envelope of what came before it (the bed alone for solid organs). top_part: which
-    part is topmost at each grid point. opacity: per vertex, None when every part is opaque."""
+    """Bed plus organs: (vertices, faces, parts, envelope_mm, top_part, opacity, charts), the organs drawn from
+    rng. Each organ lies on the envelope of what came before it (the bed alone for solid organs). top_part:
+    which part is topmost at each grid point. opacity: per vertex, None when every part is opaque. charts: per
+    part, its vertices' coordinates in its own texture chart (solid organs, bowel loops), or None (the bed's
+    planar map)."""
     xs = np.linspace(-size_mm / 2, size_mm / 2, grid)
     gx, gy = np.meshgrid(xs, xs)
     bed_z = bed_vertices_mm[:, 2].reshape(grid, grid)
@@ -314,6 +342,7 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
     top_part = np.zeros(envelope.shape, np.int64)  # which part is topmost at each grid point
     verts, faces = [bed_vertices_mm], [bed_faces]
     opacity = [np.ones(len(bed_vertices_mm))]
+    charts: list[np.ndarray | None] = [None]
     parts = [Part("bed", None, 0, len(bed_vertices_mm), 0, len(bed_faces))]
     n_v, n_f = len(bed_vertices_mm), len(bed_faces)
 
@@ -341,9 +370,10 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
         parts.append(Part(kind, texture, n_v, len(v), n_f, len(f), (float(slide * np.cos(a)), float(slide * np.sin(a))),
                           under))
         opacity.append(shape.vertex_opacity() if kind == "fascia" else np.ones(len(v)))
+        charts.append(shape.chart(v, support) if kind in ("solid", "bowel") else None)
         verts.append(v)
         faces.append(f + n_v)
         n_v, n_f = n_v + len(v), n_f + len(f)
     opacity = np.concatenate(opacity)
     return (np.concatenate(verts), np.concatenate(faces), tuple(parts), envelope, top_part,
-            None if opacity.min() == 1 else opacity)
+            None if opacity.min() == 1 else opacity, tuple(charts))

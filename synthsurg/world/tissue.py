@@ -14,6 +14,7 @@ import numpy as np
 
 from synthsurg.rng import uniform
 from synthsurg.spec import OrgansSpec, TissueSpec
+from synthsurg.world.charts import stack
 from synthsurg.world.organs import Part, compose
 
 
@@ -30,6 +31,14 @@ class TissueMesh:
     envelope_mm: np.ndarray  # (grid, grid) rest height of the topmost surface over the bed's grid
     top_part: np.ndarray | None = None  # (grid, grid) index of the part topmost there; None: the bed everywhere
     opacity: np.ndarray | None = None  # (N,) per vertex, < 1 on translucent sheets; None: all opaque
+    # per part, whether its uv is its own chart's (world.charts; atlas mm at the bed's texture scale), else the
+    # bed's planar map; None: every part's is the planar map
+    charted: tuple[bool, ...] | None = None
+
+    @property
+    def texture_per_mm(self) -> float:
+        """The texture's scale: uv per mm of the planar map (which turns, but does not stretch), and of every chart."""
+        return float(np.hypot(*self.uv_from_xy[:, 0]))
 
     def face_part(self) -> np.ndarray:
         """(M,) the part index of each face."""
@@ -95,11 +104,17 @@ def make_tissue(spec: TissueSpec, rng: np.random.Generator) -> TissueMesh:
 def with_organs(bed: TissueMesh, spec: OrgansSpec, size_mm: float, solid_texture: str,
                 rng: np.random.Generator) -> TissueMesh:
     """The bed with the organs of `spec` lying on it (the bed unchanged when there are none); texture
-    coordinates of every part from the bed's planar map of the rest (x, y)."""
-    vertices, faces, parts, envelope, top, opacity = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm, spec,
-                                                             solid_texture, rng)
+    coordinates of every part from the bed's planar map of the rest (x, y), but for a part with its own chart
+    (a solid organ, a bowel loop): its chart coordinates at the bed's texture scale, the charts stacked in an
+    atlas (each its own rows, so two loops start at different places of the tiling texture too)."""
+    vertices, faces, parts, envelope, top, opacity, charts = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm,
+                                                                     spec, solid_texture, rng)
     if len(parts) == 1:
         return bed
     uv = np.column_stack([vertices[:, :2], np.ones(len(vertices))]) @ bed.uv_from_xy.T
-    return TissueMesh(vertices, faces, uv, bed.grid, bed.uv_from_xy, parts, envelope, top, opacity)
-
+    offsets = iter(stack([c for c in charts if c is not None]))
+    for part, chart in zip(parts, charts):
+        if chart is not None:
+            uv[part.vertices] = (chart + next(offsets)) * bed.texture_per_mm
+    return TissueMesh(vertices, faces, uv, bed.grid, bed.uv_from_xy, parts, envelope, top, opacity,
+                      tuple(c is not None for c in charts))

@@ -245,18 +245,23 @@ def test_tool_covering_the_keypoint_pixel_means_not_visible():
     assert covered_seen >= 2 and clear_seen >= 2  # the pass really covered and uncovered the point
 
 
-@pytest.mark.parametrize("organs", [{}, {"solid": 1, "spread_mm": 0.0}])
+@pytest.mark.parametrize("organs", [{}, {"solid": 1, "spread_mm": 0.0}, {"bowel": 1, "spread_mm": 0.0}])
 def test_blood_pool_renders_where_the_blood_map_puts_it(organs):
     """A pool off the target in x and y (a flipped or shifted map would move it) darkens the pixels around
     its centre's projection, and only there; an exactly rectified rig renders two distinct views. With a
-    solid organ under the target, the pool lies on the organ (the blood map is shared by every part)."""
+    solid organ under the target, the pool lies on the organ (whose uv is the bed's planar map); on a bowel
+    loop, whose uv is its own chart, it lies there too (the blood map laid over the chart's atlas)."""
     import dataclasses
 
     from synthsurg.world.blood import Bleed, BloodMap
+    from synthsurg.world.organs import grid_nearest
 
     spec = tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, rig={"rectified": True}, organs=organs)
     world, views, rect, _ = setup(spec)
     x, y = world.target_mm[:2] + np.array([6.0, 4.0])
+    if organs:  # the pool lies on that organ
+        top = int(grid_nearest(world.tissue.top_part, spec.tissue.size_mm, x, y))
+        assert world.tissue.parts[top].kind in organs
     pool = Bleed(float(x), float(y), -1.0, 1e6, 2.0, 1.0, (1.0, 0.0), 1e9)  # grown to 2 mm at once
     world = dataclasses.replace(world, blood=BloodMap((pool,), spec.tissue.size_mm, 800, np.zeros((800, 800))))
     renderer = MitsubaRenderer(world, views, 2, "llvm_ad_rgb")

@@ -2,10 +2,11 @@
 the composed world (parts, envelope, each organ's own breathing slide)."""
 
 import numpy as np
+import pytest
 
 from synthsurg.spec import OrgansSpec, TissueSpec
-from synthsurg.world.organs import (RING_SECTORS, SINK_MM, Bowel, Fascia, Fat, Solid, compose, fray_profile, grid_height_mm,
-                                    outward, polar_patch)
+from synthsurg.world.organs import (RING_SECTORS, SINK_MM, TUBE_SECTORS, Bowel, Fascia, Fat, Solid, compose,
+                                    _sinuous_line, fray_profile, grid_height_mm, outward, polar_patch)
 from synthsurg.world.timeline import build_world
 from synthsurg.world.tissue import make_tissue, with_organs
 from tests.conftest import tiny_spec
@@ -103,7 +104,11 @@ def test_composed_tissue_parts_envelope_and_uv():
     assert np.all(tissue.envelope_mm[~on_bed] > bed.envelope_mm[~on_bed])
     assert set(np.unique(tissue.top_part)) <= set(range(len(tissue.parts))) and (~on_bed).any()
     uv = np.column_stack([tissue.vertices_mm[:, :2], np.ones(len(tissue.vertices_mm))]) @ tissue.uv_from_xy.T
-    assert np.allclose(tissue.uv, uv)  # one planar map for every part (so one blood map serves them all)
+    planar = np.ones(len(uv), bool)
+    for part, charted in zip(tissue.parts, tissue.charted):
+        planar[part.vertices] = not charted
+        assert charted == (part.kind in ("solid", "bowel"))  # a solid organ or a bowel loop: its own chart
+    assert np.allclose(tissue.uv[planar], uv[planar])  # every other part: the bed's planar map
     # the same draws give the same organs
     again = compose(bed.vertices_mm, bed.faces, bed.grid, t.size_mm, spec, "liver", np.random.default_rng(1))
     assert np.array_equal(again[0], tissue.vertices_mm) and np.array_equal(again[1], tissue.faces)
@@ -162,3 +167,30 @@ def test_a_translucent_sheet_records_what_it_mostly_lies_on():
     opaque = with_organs(bed, OrgansSpec(solid=1, fascia=1, fascia_opacity=(1.0, 1.0)), t.size_mm, "liver",
                          np.random.default_rng(1))
     assert opaque.opacity is None  # opaque sheets: no opacity at all, and the same draws as before it existed
+
+
+def test_a_bowel_loops_chart_runs_along_and_around_it_at_the_textures_scale():
+    """A loop on a flat bed: neighbouring vertices are as far apart in its chart as on its surface (along it:
+    from ring centre to ring centre; round a ring: its arc at the nominal radius against its chord), where the
+    planar map from above squeezes the flanks to nothing."""
+    loop = Bowel(_sinuous_line((0.0, 0.0), 0.3, 80.0, np.random.default_rng(4)), 5.0, 25.0)
+
+    def flat(x, y):
+        return np.zeros(np.shape(x))
+
+    v, _ = loop.mesh(flat)
+    k = TUBE_SECTORS
+    rings = v[:-2].reshape(-1, k, 3)
+    chart = loop.chart(v, flat)[:-2].reshape(len(rings), k, 2)
+    along_3d = np.linalg.norm(np.diff(rings.mean(axis=1), axis=0), axis=-1)  # from ring centre to ring centre
+    assert np.diff(chart[..., 0], axis=0) == pytest.approx(np.broadcast_to(along_3d[:, None], (len(rings) - 1, k)))
+    chord = np.linalg.norm(rings - np.roll(rings, -1, axis=1), axis=-1)
+    arc = np.abs(chart[..., 1] - np.roll(chart[..., 1], -1, axis=1))
+    seam = arc[0].argmax()  # the one step that wraps round from 2 pi r back to 0, under the loop
+    keep = np.arange(k) != seam
+    # the arc at the nominal radius against the ring's chord at its own radius (a tenth less at a fold)
+    radius = np.linalg.norm(rings - rings.mean(axis=1, keepdims=True), axis=-1).mean(axis=1, keepdims=True)
+    want = np.broadcast_to((5.0 / radius) * (np.pi / k) / np.sin(np.pi / k), arc.shape)
+    body = slice(10, -10)  # away from the rounded ends, where the radius falls to a quarter
+    assert arc[body][:, keep] / chord[body][:, keep] == pytest.approx(want[body][:, keep], rel=1e-9)
+    assert rings[:, (seam + 1) % k, 2] == pytest.approx(rings[..., 2].min(axis=1))  # around 0: the bottom
