@@ -109,14 +109,14 @@ def test_of_several_candidates_the_video_keeps_the_one_clear_in_most_frames(tmp_
     from synthsurg.truth.video_truth import RESERVE
 
     spec = panning(min_scored_fraction=0.2, draw_candidates=3)
-    points, labelled = drawn_and_labelled(spec, 0)
+    points, labelled = drawn_and_labelled(spec, 1)  # video 1: its first candidate is not its clearest
     assert len(points) == 3 + RESERVE
     clear = [sum(kf.visible and not kf.difficult for kf in kp.frames) for kp in labelled[:3]]
     best = clear.index(max(clear))
     assert labelled[0].longest_subsequence() >= 5 <= labelled[best].longest_subsequence()  # both can be scored
     assert best != 0, clear  # so one candidate would have kept the first
     calls: list[int] = []
-    render_video(spec, 0, 0, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb", on_frames=calls.append)
+    render_video(spec, 0, 1, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb", on_frames=calls.append)
     assert written_point(tmp_path / "v") == (points[best].face, pytest.approx(points[best].bary))
     assert calls == [1] * 24
 
@@ -125,10 +125,10 @@ def test_a_reserve_keypoint_replaces_an_unscorable_one_without_a_second_render(t
     """One candidate that leaves the view too early to be scored (12 clear frames needed after its anchor):
     the first reserve that can be scored is written, and the video is rendered once."""
     spec = panning(min_scored_fraction=0.5)
-    points, labelled = drawn_and_labelled(spec, 3)
+    points, labelled = drawn_and_labelled(spec, 12)
     lengths = [kp.longest_subsequence() for kp in labelled]
     assert lengths[0] < 12 <= lengths[1], lengths
     calls: list[int] = []
-    render_video(spec, 0, 3, tmp_path / "v", "case_1_4", 1, "llvm_ad_rgb", on_frames=calls.append)
+    render_video(spec, 0, 12, tmp_path / "v", "case_1_13", 1, "llvm_ad_rgb", on_frames=calls.append)
     assert written_point(tmp_path / "v") == (points[1].face, pytest.approx(points[1].bary))
     assert calls == [1] * 24  # no redraw

@@ -125,6 +125,15 @@ def texture_contrast(texture: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(cv.blur(grey * grey, (win, win)) - mean * mean, 0))
 
 
+def texel_values(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """An image's values at texture coordinates (n, 2) as Mitsuba's bitmap looks them up (u along its columns,
+    v down its rows, repeating; the nearest texel)."""
+    h, w = image.shape[:2]
+    j = np.floor(np.mod(uv[:, 0], 1.0) * w).astype(np.int64).clip(0, w - 1)
+    i = np.floor(np.mod(uv[:, 1], 1.0) * h).astype(np.int64).clip(0, h - 1)
+    return image[i, j]
+
+
 def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textures: Sequence[np.ndarray],
                      face_part: np.ndarray | None, rect: Rectification,
                      width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
@@ -158,15 +167,11 @@ def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textu
     labels = more_difficulty(label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None), cands)
     # texture contrast around each point: local standard deviation of its part's texture's grey level
     parts = np.zeros(len(picked), np.int64) if face_part is None else face_part[picked]
-    pts_uv = np.einsum("kj,kjd->kd", bary, uv[faces[picked]]) % 1.0  # the texture repeats
+    pts_uv = np.einsum("kj,kjd->kd", bary, uv[faces[picked]])
     contrast = np.zeros(len(picked))
     for k in np.unique(parts):
-        std = texture_contrast(textures[k])
-        tex_h, tex_w = std.shape
         sel = parts == k
-        jj = np.clip((pts_uv[sel, 0] * (tex_w - 1)).round().astype(int), 0, tex_w - 1)
-        ii = np.clip(((1 - pts_uv[sel, 1]) * (tex_h - 1)).round().astype(int), 0, tex_h - 1)
-        contrast[sel] = std[ii, jj]
+        contrast[sel] = texel_values(texture_contrast(textures[k]), pts_uv[sel])
     ok = np.array([lab.visible and not lab.difficult
                    and all(0 <= b[0] and 0 <= b[1] and b[0] + b[2] < width_px and b[1] + b[3] < height_px
                            for b in (lab.box_left, lab.box_right)) for lab in labels])
