@@ -5,8 +5,9 @@ cut through an organ's shoulder), how much blood it soaks, and what its stain co
 
 Per swab pass, over 25 times spread across it: the share of 96 x 96 points of the swab (bilinear between
 its vertices) that lie below the tissue's height there now (mean and most), and the stain at the pass's
-end (its most and its mean over the swab); then the mean milliseconds of one soak sample (World.gauze_soak's
-unit: the swab laid, its texels' rest points, the blood over them).
+end (its most and its mean over the swab); then the milliseconds of a pass's stain per soak sample in it
+(World.gauze_soak at the pass's end, from an empty cache, over its SOAK_STEP_S steps: per step the swab laid,
+its texels' rest points, the blood over them; and the stain's blur once).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import time
 import numpy as np
 
 from synthsurg.spec import load_preset
-from synthsurg.world.soak import at_texels
+from synthsurg.world.soak import SOAK_STEP_S, at_texels
 from synthsurg.world.timeline import build_world
 from synthsurg.world.tools import GAUZE, GAUZE_GRID, tool_vertices
 
@@ -45,7 +46,7 @@ def main() -> None:
             line = f"video {video} tool {i}: {tp.start_s:5.1f} s + {tp.duration_s:.1f} s; under the tissue " \
                    f"mean {100 * np.mean(shares):.2f} %, most {100 * max(shares):.2f} %"
             if world.blood is not None:
-                steps = int(tp.duration_s / 0.1) + 1
+                steps = int(tp.duration_s / SOAK_STEP_S) + 1
                 t0 = time.perf_counter()
                 stain = world.gauze_soak(tp.start_s + tp.duration_s)
                 costs.append((time.perf_counter() - t0) / steps)
@@ -55,7 +56,7 @@ def main() -> None:
     print(f"{len(under) // 25} swab passes: under the tissue mean {100 * np.mean(under):.2f} %, "
           f"most {100 * max(under, default=0):.2f} %")
     if costs:
-        print(f"{sum(soaked)} of {len(soaked)} bleeding videos' swabs soaked (stain over 0.5 somewhere); "
+        print(f"{sum(soaked)} of {len(soaked)} swabs in bleeding videos soaked (stain over 0.5 somewhere); "
               f"{1000 * np.mean(costs):.1f} ms a soak sample")
 
 

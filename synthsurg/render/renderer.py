@@ -115,7 +115,7 @@ class MitsubaRenderer:
         # first as it is, the second remapped from it (self._atlas_maps)
         self._blood = {PLANAR: self._blood_weight(), CHARTED: None}
         self._atlas_maps = None
-        if self._blood[PLANAR] is not None and any(tissue.charted or ()):
+        if self._blood[PLANAR] is not None and any(c is not None for c in tissue.charted or ()):
             self._blood[CHARTED], self._atlas_maps = self._atlas_blood()
         self._blood_params = {k: mi.traverse(b) for k, b in self._blood.items() if b is not None}
         materials: dict = {}  # parts of one look share one material (its bitmaps loaded once)
@@ -159,15 +159,16 @@ class MitsubaRenderer:
         self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
 
     def _look(self, i: int, planar: bool = False) -> tuple:
-        """Part i's material key (kind, texture, map, under): its kind and texture; whether its uv is the bed's
-        planar map or its own chart's (PLANAR, CHARTED; planar: as drawn on a translucent sheet over it, whose uv
-        is the planar map); and where it is translucent the key of the part under it, else None."""
+        """Part i's material key (kind, id of its maps, map, under): its kind and textures; whether its uv is the
+        bed's planar map or a chart's in the atlas (PLANAR, CHARTED; planar: looked up on the planar map, as a
+        translucent sheet there shows it); and where it is translucent the key of the part under it as the sheet's
+        uv shows it, else None."""
         tissue = self.world.tissue
         part = tissue.parts[i]
-        charted = not planar and tissue.charted is not None and tissue.charted[i]
+        charted = not planar and tissue.charted is not None and tissue.charted[i] is not None
         own = (part.kind, id(self.world.maps[i]), CHARTED if charted else PLANAR)
         translucent = tissue.opacity is not None and tissue.opacity[part.vertices].min() < 1 and part.under != i
-        return own + (self._look(part.under, planar=True) if translucent else None,)
+        return own + (self._look(part.under, planar=not charted) if translucent else None,)
 
     def _material(self, i: int, materials: dict, planar: bool = False):
         """Part i's BSDF, shared through `materials` by look: a translucent part's own look blended with the
@@ -178,9 +179,10 @@ class MitsubaRenderer:
         if own not in materials:
             materials[own] = self._tissue_bsdf(i, self._blood[key[2]])
         if key not in materials:
+            under = self._material(self.world.tissue.parts[i].under, materials, key[2] == PLANAR)  # on the sheet's uv
             materials[key] = self.mi.load_dict({
-                "type": "blendbsdf", "bsdf_0": self._material(self.world.tissue.parts[i].under, materials, True),
-                "bsdf_1": materials[own], "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
+                "type": "blendbsdf", "bsdf_0": under, "bsdf_1": materials[own],
+                "weight": {"type": "mesh_attribute", "name": "vertex_opacity"}})
         return materials[key]
 
     def _atlas_blood(self):
@@ -188,20 +190,25 @@ class MitsubaRenderer:
         the remap that fills it from the world's map each frame: per texel, the world map's texel at the rest
         point there (charts.rest_points; none, where no chart covers it)."""
         mi, blood, tissue = self.mi, self.world.blood, self.world.tissue
-        faces = np.concatenate([tissue.faces[p.faces] for p, c in zip(tissue.parts, tissue.charted) if c])
+        # a sheet's faces first, so that where it lies over its organ the organ's own rest points are kept
+        charted = [i for i, c in enumerate(tissue.charted) if c is not None]
+        faces = np.concatenate([tissue.faces[tissue.parts[i].faces]
+                                for i in sorted(charted, key=lambda i: tissue.charted[i] == i)])
         atlas_mm = tissue.uv / tissue.texture_per_mm
         width_mm, height_mm = atlas_mm[np.unique(faces)].max(axis=0)
         w, h = (max(int(np.ceil(extent / blood.texel_mm)), 2) for extent in (width_mm, height_mm))
-        rest = rest_points(atlas_mm, tissue.vertices_mm[:, :2], faces, blood.texel_mm, (h, w))
+        rest = rest_points(atlas_mm, tissue.vertices_mm, faces, blood.texel_mm, (h, w))
         maps = np.nan_to_num((rest + blood.size_mm / 2) / blood.texel_mm - 0.5, nan=-2.0).astype(np.float32)
         scale = 1 / (tissue.texture_per_mm * blood.texel_mm)  # uv -> texels -> this map's 0 to 1
         texture = mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(np.zeros((h, w, 1), np.float32)), "raw": True,
-                                "wrap_mode": "clamp", "to_uv": mi.ScalarTransform4f(np.diag([scale / w, scale / h, 1, 1]))})
+                                "wrap_mode": "clamp",
+                                "to_uv": mi.ScalarTransform4f(np.diag([scale / w, scale / h, 1.0, 1.0]))})
         return texture, (maps[..., 0], maps[..., 1])
 
     def _blood_weight(self):
         """The blood map over the bed's planar map of the rest (x, y) (a texture the materials of every part
-        without a chart of its own share); None without bleeding."""
+        drawn on the planar map share: the bed, fat, sheets over them, and charted parts under a sheet there);
+        None without bleeding."""
         mi, blood = self.mi, self.world.blood
         if blood is None:
             return None

@@ -26,6 +26,23 @@ def tube_chart_mm(rings_mm: np.ndarray, radius_mm: float) -> np.ndarray:
     return np.column_stack([np.repeat(along, k), np.tile(around, n)])
 
 
+def tube_chart_at_mm(points_mm: np.ndarray, rings_mm: np.ndarray, radius_mm: float) -> np.ndarray:
+    """(n, 2) tube_chart_mm's coordinates of points near the tube (a sheet draped over it): from the ring whose
+    centre is nearest in (x, y), along by the point's offset along the centre line there, around by its angle
+    about the centre from the ring's horizontal side (on the rings' own vertices: tube_chart_mm, where no
+    ring's centre is nearer to a vertex than its own: bends gentler than the radius)."""
+    centres = rings_mm.mean(axis=1)
+    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centres, axis=0), axis=1))])
+    t = np.gradient(centres[:, :2], axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    p = np.asarray(points_mm, np.float64)
+    i = np.argmin(((p[:, None, :2] - centres[None, :, :2]) ** 2).sum(axis=2), axis=1)
+    d = p - centres[i]
+    lateral = d[:, 0] * -t[i, 1] + d[:, 1] * t[i, 0]
+    angle = np.arctan2(d[:, 2], lateral)
+    return np.column_stack([along[i] + (d[:, :2] * t[i]).sum(axis=1), np.mod(angle + np.pi / 2, 2 * np.pi) * radius_mm])
+
+
 def dome_chart_mm(xy_mm: np.ndarray, centre_mm, footprint_mm, height_mm, n: int = 256) -> np.ndarray:
     """(len(xy_mm), 2) azimuthal equidistant chart coordinates of points on a dome over a footprint around
     centre_mm: the direction from the centre times the arc length from the centre up and over the dome to the
@@ -39,36 +56,43 @@ def dome_chart_mm(xy_mm: np.ndarray, centre_mm, footprint_mm, height_mm, n: int 
     fraction = np.sin(0.5 * np.pi * np.arange(n) / (n - 1)) * (1 - 1e-9)
     r = radius[:, None] * fraction[None, :]
     z = height_mm(centre[0] + r * np.cos(angles)[:, None], centre[1] + r * np.sin(angles)[:, None])
-    arc = np.concatenate([np.zeros((DOME_ANGLES, 1)), np.cumsum(np.hypot(np.diff(r, axis=1), np.diff(z, axis=1)), 1)], 1)
+    step = np.hypot(np.diff(r, axis=1), np.diff(z, axis=1))
+    arc = np.concatenate([np.zeros((DOME_ANGLES, 1)), np.cumsum(step, axis=1)], axis=1)
     d = np.asarray(xy_mm, np.float64) - centre
     angle = np.arctan2(d[:, 1], d[:, 0])
     way = np.rint((angle + np.pi) / (2 * np.pi) * DOME_ANGLES).astype(np.int64) % DOME_ANGLES
-    j = np.interp(np.hypot(d[:, 0], d[:, 1]) / radius[way], fraction, np.arange(n, dtype=np.float64))
+    f = np.hypot(d[:, 0], d[:, 1]) / radius[way]
+    j = np.interp(f, fraction, np.arange(n, dtype=np.float64))
     j0 = np.minimum(j.astype(np.int64), n - 2)
-    length = (1 - (j - j0)) * arc[way, j0] + (j - j0) * arc[way, j0 + 1]
+    beyond = np.maximum(f - fraction[-1], 0) * radius[way]  # past the rim (a sheet draped beyond it): flat
+    length = (1 - (j - j0)) * arc[way, j0] + (j - j0) * arc[way, j0 + 1] + beyond
     return length[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+
+
+STACK_GAP_MM = 1.0  # between two charts in the atlas: a bilinear look-up at one's edge does not reach the next
 
 
 def stack(charts_mm: list[np.ndarray]) -> list[np.ndarray]:
     """Each chart's offset in the atlas (chart coordinates + offset = atlas mm): one on top of the other,
-    each from 0 along the atlas's width."""
+    STACK_GAP_MM apart, each from 0 along the atlas's width."""
     out, top = [], 0.0
     for c in charts_mm:
         lo, hi = c.min(axis=0), c.max(axis=0)
         out.append(np.array([-lo[0], top - lo[1]]))
-        top += hi[1] - lo[1]
+        top += hi[1] - lo[1] + STACK_GAP_MM
     return out
 
 
-def rest_points(atlas_mm: np.ndarray, rest_xy_mm: np.ndarray, faces: np.ndarray, texel_mm: float,
+def rest_points(atlas_mm: np.ndarray, rest_mm: np.ndarray, faces: np.ndarray, texel_mm: float,
                 shape: tuple[int, int]) -> np.ndarray:
     """(h, w, 2) the rest (x, y) at the centre of each texel of an atlas (texel (i, j) centred at atlas mm
     ((j + 0.5), (i + 0.5)) texel_mm), NaN where no face covers it: the faces are rasterised in the atlas by
-    their vertices' atlas coordinates, and each covered texel interpolates its face's rest points
-    barycentrically. Faces stretched over the atlas (a chart's seam: an edge 4 times longer in the atlas than
-    on the surface) and faces without area there (a tube's end cap, all at one `along`) are left out."""
+    their vertices' atlas coordinates, and each covered texel interpolates its face's rest points (rest_mm:
+    (n, 3)) barycentrically. Faces stretched over the atlas (a chart's seam: an edge 4 times longer in the
+    atlas than on the rest surface) and faces without area there (a tube's end cap, all at one `along`) are
+    left out."""
     h, w = shape
-    p, q = atlas_mm[faces] / texel_mm - 0.5, rest_xy_mm[faces]  # (M, 3, 2): in texel units, and at rest
+    p, q = atlas_mm[faces] / texel_mm - 0.5, rest_mm[faces]  # (M, 3, 2) in texel units, and (M, 3, 3) at rest
     atlas_edge = np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2).max(axis=1) * texel_mm
     rest_edge = np.linalg.norm(q - np.roll(q, 1, axis=1), axis=2).max(axis=1)
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
@@ -85,5 +109,5 @@ def rest_points(atlas_mm: np.ndarray, rest_xy_mm: np.ndarray, faces: np.ndarray,
     det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     u = (x[:, 0] * e2[:, 1] - x[:, 1] * e2[:, 0]) / det
     v = (e1[:, 0] * x[:, 1] - e1[:, 1] * x[:, 0]) / det
-    out[i, j] = (1 - u - v)[:, None] * q[f, 0] + u[:, None] * q[f, 1] + v[:, None] * q[f, 2]
+    out[i, j] = ((1 - u - v)[:, None] * q[f, 0] + u[:, None] * q[f, 1] + v[:, None] * q[f, 2])[:, :2]
     return out

@@ -26,7 +26,7 @@ import numpy as np
 
 from synthsurg.rng import uniform
 from synthsurg.spec import OrgansSpec
-from synthsurg.world.charts import dome_chart_mm, tube_chart_mm
+from synthsurg.world.charts import dome_chart_mm, tube_chart_at_mm, tube_chart_mm
 
 SINK_MM = 1.0  # a solid organ's rim lies this far below the bed (no crack between them)
 FASCIA_LIFT_MM = 0.8  # a fascia sheet's height over what lies below it
@@ -174,13 +174,9 @@ class Bowel:
         out = h.max(axis=1) if h.shape[1] else np.full(len(x), -np.inf)
         return np.where(np.isfinite(out), out, np.nan)
 
-    def _kept(self) -> np.ndarray:
-        """Which centre points carry a ring (the ends are closed by a fan to the last one)."""
-        return self.radii() > 0.25 * self.radius_mm
-
     def mesh(self, below):
         c, rho, cz = self.centre_xy_mm, self.radii(), self.centre_z(below)
-        keep = self._kept()
+        keep = rho > 0.25 * self.radius_mm  # ends closed by a fan to the last centre point
         c, rho, cz = c[keep], rho[keep], cz[keep]
         t = np.gradient(c, axis=0)
         t /= np.linalg.norm(t, axis=1, keepdims=True)
@@ -201,7 +197,7 @@ class Bowel:
 
     def chart(self, vertices_mm: np.ndarray, below) -> np.ndarray:
         """(n_vertices, 2) the loop's own texture chart coordinates (charts.tube_chart_mm); its end caps'
-        centres at their rings' along and halfway round."""
+        centres at their rings' along and halfway round. (below: unused; Solid.chart's needs it.)"""
         k = TUBE_SECTORS
         rings = vertices_mm[:-2].reshape(-1, k, 3)
         chart = tube_chart_mm(rings, self.radius_mm).reshape(len(rings), k, 2)
@@ -328,13 +324,29 @@ def sample_organs(spec: OrgansSpec, rng: np.random.Generator) -> list[tuple[str,
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class _Made:
+    """An organ as composed: its shape, rest vertices and what it lies on (for a sheet draped over it)."""
+
+    shape: object
+    vertices_mm: np.ndarray
+    support: object
+
+    def chart_at(self, points_mm: np.ndarray) -> np.ndarray:
+        """Chart coordinates of points near the organ (a solid organ's or a bowel loop's chart)."""
+        if isinstance(self.shape, Solid):
+            return self.shape.chart(points_mm, self.support)
+        return tube_chart_at_mm(points_mm, self.vertices_mm[:-2].reshape(-1, TUBE_SECTORS, 3), self.shape.radius_mm)
+
+
 def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_mm: float, spec: OrgansSpec,
             solid_texture: str, rng: np.random.Generator):
     """Bed plus organs: (vertices, faces, parts, envelope_mm, top_part, opacity, charts), the organs drawn from
     rng. Each organ lies on the envelope of what came before it (the bed alone for solid organs). top_part:
     which part is topmost at each grid point. opacity: per vertex, None when every part is opaque. charts: per
-    part, its vertices' coordinates in its own texture chart (solid organs, bowel loops), or None (the bed's
-    planar map)."""
+    part, its vertices' coordinates in a texture chart and whose chart that is: a solid organ's or a bowel
+    loop's own, and a fascia sheet's that of the charted organ it lies on (so a translucent sheet shows that
+    organ's look as the organ beside it does); None: the bed's planar map."""
     xs = np.linspace(-size_mm / 2, size_mm / 2, grid)
     gx, gy = np.meshgrid(xs, xs)
     bed_z = bed_vertices_mm[:, 2].reshape(grid, grid)
@@ -342,7 +354,8 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
     top_part = np.zeros(envelope.shape, np.int64)  # which part is topmost at each grid point
     verts, faces = [bed_vertices_mm], [bed_faces]
     opacity = [np.ones(len(bed_vertices_mm))]
-    charts: list[np.ndarray | None] = [None]
+    charts: list[tuple[np.ndarray, int] | None] = [None]
+    made: dict[int, _Made] = {}
     parts = [Part("bed", None, 0, len(bed_vertices_mm), 0, len(bed_faces))]
     n_v, n_f = len(bed_vertices_mm), len(bed_faces)
 
@@ -370,7 +383,14 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
         parts.append(Part(kind, texture, n_v, len(v), n_f, len(f), (float(slide * np.cos(a)), float(slide * np.sin(a))),
                           under))
         opacity.append(shape.vertex_opacity() if kind == "fascia" else np.ones(len(v)))
-        charts.append(shape.chart(v, support) if kind in ("solid", "bowel") else None)
+        if kind in ("solid", "bowel"):  # its own chart
+            charts.append((shape.chart(v, support), len(parts) - 1))
+        elif kind == "fascia" and charts[under] is not None:  # a sheet draped over a charted organ: in its chart
+            owner = charts[under][1]
+            charts.append((made[owner].chart_at(v), owner))
+        else:
+            charts.append(None)
+        made[len(parts) - 1] = _Made(shape, v, support)
         verts.append(v)
         faces.append(f + n_v)
         n_v, n_f = n_v + len(v), n_f + len(f)

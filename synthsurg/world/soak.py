@@ -5,7 +5,8 @@ The stain is a map over the swab's own texture, SOAK_TEXELS a side (row i, colum
 rows and columns, as its uv runs): the most blood each texel has lain on since its pass began (while the
 swab lay flat on the tissue), sampled every SOAK_STEP_S and at the time itself, spread a little by the
 cotton's wicking. A pure function of time: the samples fall on fixed times, so the stain of a frame does
-not depend on which frames came before.
+not depend on which frames came before. (The sample at the time itself is not kept: between two steps a
+swab that sways while laid may show a texel more stain than at the next frame.)
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 organs lie on it (world.organs, with_organs).
 
 The rest surface z = h(x, y) lies under a camera looking down -z; the (tiling) texture repeats every
-texture_mm, at a random offset and rotation. Triangles are wound so that normals point up (+z),
-towards the camera.
+texture_mm, at a random offset and rotation, on the bed's planar map from above (a charted organ's own
+chart keeps that scale: with_organs). Triangles are wound so that normals point up (+z), towards the
+camera.
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ class TissueMesh:
     envelope_mm: np.ndarray  # (grid, grid) rest height of the topmost surface over the bed's grid
     top_part: np.ndarray | None = None  # (grid, grid) index of the part topmost there; None: the bed everywhere
     opacity: np.ndarray | None = None  # (N,) per vertex, < 1 on translucent sheets; None: all opaque
-    # per part, whether its uv is its own chart's (world.charts; atlas mm at the bed's texture scale), else the
-    # bed's planar map; None: every part's is the planar map
-    charted: tuple[bool, ...] | None = None
+    # per part, the part whose texture chart its uv is in (world.charts; atlas mm at the bed's texture scale: an
+    # organ's own, or for a sheet the organ it lies on), None: the bed's planar map; None for all: every part's is
+    charted: tuple[int | None, ...] | None = None
 
     @property
     def texture_per_mm(self) -> float:
@@ -105,16 +106,21 @@ def with_organs(bed: TissueMesh, spec: OrgansSpec, size_mm: float, solid_texture
                 rng: np.random.Generator) -> TissueMesh:
     """The bed with the organs of `spec` lying on it (the bed unchanged when there are none); texture
     coordinates of every part from the bed's planar map of the rest (x, y), but for a part with its own chart
-    (a solid organ, a bowel loop): its chart coordinates at the bed's texture scale, the charts stacked in an
-    atlas (each its own rows, so two loops start at different places of the tiling texture too)."""
+    (a solid organ, a bowel loop, and a fascia sheet over one): its chart coordinates at the bed's texture scale,
+    the charts stacked in an atlas (each its own rows, so two loops start at different places of the tiling
+    texture too)."""
     vertices, faces, parts, envelope, top, opacity, charts = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm,
                                                                      spec, solid_texture, rng)
     if len(parts) == 1:
         return bed
     uv = np.column_stack([vertices[:, :2], np.ones(len(vertices))]) @ bed.uv_from_xy.T
-    offsets = iter(stack([c for c in charts if c is not None]))
-    for part, chart in zip(parts, charts):
+    groups: dict[int, list[int]] = {}  # the parts in each chart (its organ's own, and the sheets over it)
+    for i, chart in enumerate(charts):
         if chart is not None:
-            uv[part.vertices] = (chart + next(offsets)) * bed.texture_per_mm
+            groups.setdefault(chart[1], []).append(i)
+    offsets = stack([np.concatenate([charts[i][0] for i in members]) for members in groups.values()])
+    for members, offset in zip(groups.values(), offsets):
+        for i in members:
+            uv[parts[i].vertices] = (charts[i][0] + offset) * bed.texture_per_mm
     return TissueMesh(vertices, faces, uv, bed.grid, bed.uv_from_xy, parts, envelope, top, opacity,
-                      tuple(c is not None for c in charts))
+                      tuple(None if c is None else c[1] for c in charts))

@@ -370,9 +370,10 @@ def sample_passes(spec: ToolsSpec, duration_s: float, target_mm: np.ndarray, rea
 
 
 def swabs_to_bleeding(passes: list[ToolPass], bleeds) -> list[ToolPass]:
-    """The passes with each swab (and the grasper that carries it, the pass before it) moved sideways so that
-    its pinch comes down on the nearest source still bleeding then (a swab is laid where it bleeds), if any.
-    bleeds: world.blood's (Bleed: x_mm, y_mm, radius_mm(t)); no random draw, so nothing else changes."""
+    """The passes with each swab (and the grasper that carries it: the pass before it, on the same path) moved
+    sideways so that its pinch comes down on the nearest source still bleeding then (a swab is laid where it
+    bleeds), if any. bleeds: world.blood's (Bleed: x_mm, y_mm, radius_mm(t)); no random draw, so nothing
+    else changes."""
     out = list(passes)
     for i, tp in enumerate(passes):
         if tp.kind != GAUZE:
@@ -383,7 +384,8 @@ def swabs_to_bleeding(passes: list[ToolPass], bleeds) -> list[ToolPass]:
         if not len(sources):
             continue
         shift = np.append(sources[np.argmin(np.linalg.norm(sources - mid, axis=1))] - mid, 0.0)
-        for k in (i - 1, i):
+        carrier = i > 0 and (passes[i - 1].entry_mm, passes[i - 1].exit_mm) == (tp.entry_mm, tp.exit_mm)
+        for k in (i - 1, i) if carrier else (i,):
             out[k] = dataclasses.replace(passes[k], entry_mm=tuple(map(float, passes[k].entry_mm + shift)),
                                          exit_mm=tuple(map(float, passes[k].exit_mm + shift)))
     return out

@@ -397,8 +397,10 @@ def test_a_translucent_sheet_shows_what_it_lies_on():
     on_sheet = (face >= world.tissue.parts[2].first_face).reshape(h, w)
     assert on_sheet.sum() > 200
     assert np.allclose(half[on_sheet], (clear[on_sheet] + opaque[on_sheet]) / 2, atol=1e-4)
+    # at 0 the organ shows through as it does bare: its texture looked up on the sheet through the organ's own
+    # chart (on the bed's planar map instead, which the organ no longer uses, this is 0.043)
     to_bare = np.abs(clear[on_sheet] - bare[on_sheet]).mean()
-    assert to_bare < 0.2 * np.abs(opaque[on_sheet] - bare[on_sheet]).mean()
+    assert to_bare < 0.03 * np.abs(opaque[on_sheet] - bare[on_sheet]).mean()
     far = ~cv.dilate(on_sheet.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # no sample on the sheet
     assert np.allclose(clear[far], bare[far], rtol=1e-5, atol=1e-6)  # equal but for float rounding
 
@@ -419,3 +421,19 @@ def test_a_renderer_is_freed_when_its_last_reference_goes(organ_scene):
         assert gone() is None
     finally:
         gc.enable()
+
+
+def test_the_keypoint_chooser_reads_the_texel_that_mitsuba_shows():
+    """truth.labels.texel_values (which texture contrast a candidate keypoint has) against Mitsuba's own bitmap
+    look-up at the same uv (nearest texel, repeating): a flipped row would read another texel."""
+    from synthsurg.render.mitsuba_env import import_mitsuba
+    from synthsurg.truth.labels import texel_values
+
+    mi = import_mitsuba("llvm_ad_rgb")
+    image = np.random.default_rng(0).random((6, 10)).astype(np.float32)
+    tex = mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(image[..., None]), "raw": True,
+                        "filter_type": "nearest"})
+    uv = np.random.default_rng(1).uniform(-1.5, 2.5, (200, 2))
+    si = mi.SurfaceInteraction3f()
+    si.uv = mi.Point2f(uv[:, 0], uv[:, 1])
+    assert np.array(tex.eval_1(si)) == pytest.approx(texel_values(image, uv))

@@ -4,7 +4,7 @@ row; its texels find their rest points."""
 import numpy as np
 import pytest
 
-from synthsurg.world.charts import dome_chart_mm, rest_points, stack, tube_chart_mm
+from synthsurg.world.charts import dome_chart_mm, rest_points, stack, tube_chart_at_mm, tube_chart_mm
 
 R, H = 20.0, 15.0  # a cone of radius 20 mm and height 15 mm: its slant is 25 mm over 20
 
@@ -13,8 +13,8 @@ def test_a_tubes_chart_runs_along_its_centre_line_and_round_it_from_the_bottom()
     k = 8
     angle = 2 * np.pi * np.arange(k) / k
     radius = np.array([2.0, 4.0, 4.0])  # a tapered first ring
-    x = np.array([0.0, 3.0, 7.0])  # rings along x, 3 and 4 mm apart; sector 0 points along -y, then over the top
-    rings = np.stack([np.column_stack([np.full(k, xi), -r * np.cos(angle), r * np.sin(angle)])
+    x = np.array([0.0, 3.0, 7.0])  # rings along x, 3 and 4 mm apart; sector 0 points along +y (the side Bowel.mesh starts at), then over the top
+    rings = np.stack([np.column_stack([np.full(k, xi), r * np.cos(angle), r * np.sin(angle)])
                       for xi, r in zip(x, radius)])
     got = tube_chart_mm(rings, 4.0).reshape(3, k, 2)
     assert got[..., 0] == pytest.approx(np.repeat(x[:, None], k, axis=1))
@@ -44,13 +44,13 @@ def test_a_flat_footprints_chart_is_the_planar_map():
 def test_charts_stack_in_the_atlas_each_from_zero_along_it():
     a = np.array([[5.0, 0.0], [65.0, 30.0]])  # boxes from (5, 0) to (65, 30) and from (-25, -25) to (25, 25)
     b = np.array([[-25.0, -25.0], [25.0, 25.0]])
-    assert np.allclose(stack([a, b, a]), [[-5.0, 0.0], [25.0, 55.0], [-5.0, 80.0]])
+    assert np.allclose(stack([a, b, a]), [[-5.0, 0.0], [25.0, 56.0], [-5.0, 82.0]])  # 1 mm apart
 
 
 def test_each_texel_finds_its_rest_point_and_a_seam_is_left_out():
     # a 4 x 3 mm rectangle of the atlas (two triangles) onto a rest rectangle turned a quarter and halved
     atlas = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]])
-    rest = np.column_stack([10 - 0.5 * atlas[:, 1], 20 + 0.5 * atlas[:, 0]])
+    rest = np.column_stack([10 - 0.5 * atlas[:, 1], 20 + 0.5 * atlas[:, 0], np.zeros(4)])
     faces = np.array([[0, 1, 2], [0, 2, 3]])
     got = rest_points(atlas, rest, faces, 0.5, (8, 10))  # texels of 0.5 mm: 8 covered across, 6 down
     i, j = np.mgrid[:8, :10]
@@ -58,7 +58,28 @@ def test_each_texel_finds_its_rest_point_and_a_seam_is_left_out():
     inside = (cx < 4) & (cy < 3)
     assert got[inside] == pytest.approx(np.column_stack([10 - 0.5 * cy[inside], 20 + 0.5 * cx[inside]]))
     assert np.isnan(got[(cx > 4.5) | (cy > 3.5)]).all()  # a texel clear of the rectangle: no rest point
-    # the same rectangle with its second vertex far off in the atlas (an edge 20 times longer there): left out
+    # a face without area in the atlas is left out, as is one with its second vertex far off there (an edge 20
+    # times longer than at rest: a seam)
+    assert np.isnan(rest_points(np.zeros((4, 2)), rest, faces, 0.5, (8, 10))).all()
     seam = atlas.copy()
     seam[1, 0] = 80.0
     assert np.isnan(rest_points(seam, rest, faces[:1], 0.5, (8, 10))).all()
+
+
+def test_points_near_a_tube_find_its_chart_as_its_own_vertices_do():
+    k = 12
+    angle = 2 * np.pi * np.arange(k) / k
+    x = np.linspace(0.0, 20.0, 11)  # a straight tube along x, radius 3, its centre 2 mm up
+    rings = np.stack([np.column_stack([np.full(k, xi), 3 * np.cos(angle), 2 + 3 * np.sin(angle)]) for xi in x])
+    own, found = tube_chart_mm(rings, 3.0), tube_chart_at_mm(rings.reshape(-1, 3), rings, 3.0)
+    assert found[:, 0] == pytest.approx(own[:, 0])
+    seam = 2 * np.pi * 3.0  # the bottom is 0 and all the way round: either
+    assert np.mod(found[:, 1] - own[:, 1] + seam / 2, seam) - seam / 2 == pytest.approx(np.zeros(len(own)), abs=1e-9)
+    # a sheet 1 mm over the top, between rings: along its x, around at the top (half way round)
+    over = np.array([[7.3, 0.0, 6.0], [12.9, 0.0, 6.0]])
+    assert np.allclose(tube_chart_at_mm(over, rings, 3.0), [[7.3, 3 * np.pi], [12.9, 3 * np.pi]])
+
+
+def test_a_domes_chart_runs_on_flat_past_its_rim():
+    xy = np.array([[3.0 + 30.0, -2.0]])  # 10 mm past the cone's rim, on the flat: its slant (25) and 10 more
+    assert np.allclose(cone_chart(xy), [[35.0, 0.0]], atol=1e-6)

@@ -105,9 +105,14 @@ def test_composed_tissue_parts_envelope_and_uv():
     assert set(np.unique(tissue.top_part)) <= set(range(len(tissue.parts))) and (~on_bed).any()
     uv = np.column_stack([tissue.vertices_mm[:, :2], np.ones(len(tissue.vertices_mm))]) @ tissue.uv_from_xy.T
     planar = np.ones(len(uv), bool)
-    for part, charted in zip(tissue.parts, tissue.charted):
-        planar[part.vertices] = not charted
-        assert charted == (part.kind in ("solid", "bowel"))  # a solid organ or a bowel loop: its own chart
+    for i, (part, owner) in enumerate(zip(tissue.parts, tissue.charted)):
+        planar[part.vertices] = owner is None
+        if part.kind in ("solid", "bowel"):  # a solid organ or a bowel loop: its own chart
+            assert owner == i
+        elif part.kind == "fascia":  # a sheet: the chart of the organ it lies on, if that has one
+            assert owner == tissue.charted[part.under]
+        else:
+            assert owner is None
     assert np.allclose(tissue.uv[planar], uv[planar])  # every other part: the bed's planar map
     # the same draws give the same organs
     again = compose(bed.vertices_mm, bed.faces, bed.grid, t.size_mm, spec, "liver", np.random.default_rng(1))

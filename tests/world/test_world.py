@@ -373,7 +373,7 @@ def test_a_swab_is_laid_on_the_nearest_source_still_bleeding_then():
     from synthsurg.world.tools import GAUZE, ToolPass, swabs_to_bleeding
 
     # a grasper carrying a swab over x from -10 to 10 at y = 0 (its pinch comes down at the origin, at 1 s),
-    # then a hook; no bleeding at 1 s but two sources: (5, 3) and, farther, (20, 0); (1, 1) starts later
+    # then a hook; two sources bleed at 1 s: (5, 3) and, farther, (20, 0); (1, 1) starts only at 1.5 s
     grasper = ToolPass("grasper", 0.0, 2.0, (-10.0, 0.0, 5.0), (10.0, 0.0, 5.0), (0.0, 0.0, 1.0), 0.05, 1.0)
     passes = [grasper, dataclasses.replace(grasper, kind=GAUZE), dataclasses.replace(grasper, kind="hook")]
 
@@ -385,3 +385,5 @@ def test_a_swab_is_laid_on_the_nearest_source_still_bleeding_then():
         assert tp.entry_mm == pytest.approx((-5.0, 3.0, 5.0)) and tp.exit_mm == pytest.approx((15.0, 3.0, 5.0))
     assert moved[2] == passes[2]
     assert swabs_to_bleeding(passes, (bleed(1.0, 1.0, 1.5),)) == passes  # nothing bleeds yet at 1 s
+    alone = swabs_to_bleeding(passes[1:], (bleed(5.0, 3.0, 0.5),))  # no carrier before it: only the swab moves
+    assert alone[0].entry_mm == pytest.approx((-5.0, 3.0, 5.0)) and alone[1] == passes[2]
