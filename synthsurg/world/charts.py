@@ -26,23 +26,6 @@ def tube_chart_mm(rings_mm: np.ndarray, radius_mm: float) -> np.ndarray:
     return np.column_stack([np.repeat(along, k), np.tile(around, n)])
 
 
-def tube_chart_at_mm(points_mm: np.ndarray, rings_mm: np.ndarray, radius_mm: float) -> np.ndarray:
-    """(n, 2) tube_chart_mm's coordinates of points near the tube (a sheet draped over it): from the ring whose
-    centre is nearest in (x, y), along by the point's offset along the centre line there, around by its angle
-    about the centre from the ring's horizontal side (on the rings' own vertices: tube_chart_mm, where no
-    ring's centre is nearer to a vertex than its own: bends gentler than the radius)."""
-    centres = rings_mm.mean(axis=1)
-    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centres, axis=0), axis=1))])
-    t = np.gradient(centres[:, :2], axis=0)
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    p = np.asarray(points_mm, np.float64)
-    i = np.argmin(((p[:, None, :2] - centres[None, :, :2]) ** 2).sum(axis=2), axis=1)
-    d = p - centres[i]
-    lateral = d[:, 0] * -t[i, 1] + d[:, 1] * t[i, 0]
-    angle = np.arctan2(d[:, 2], lateral)
-    return np.column_stack([along[i] + (d[:, :2] * t[i]).sum(axis=1), np.mod(angle + np.pi / 2, 2 * np.pi) * radius_mm])
-
-
 def dome_chart_mm(xy_mm: np.ndarray, centre_mm, footprint_mm, height_mm, n: int = 256) -> np.ndarray:
     """(len(xy_mm), 2) azimuthal equidistant chart coordinates of points on a dome over a footprint around
     centre_mm: the direction from the centre times the arc length from the centre up and over the dome to the

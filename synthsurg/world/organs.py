@@ -14,8 +14,8 @@ treats every part alike: a keypoint is a material point of any part. `envelope_m
 of the topmost surface on the bed's grid (what the camera aims at; moved to a frame's time, what a tool
 rides over: World.surface_z), and `top_part` which part that is. Texture coordinates of a part are the
 bed's planar map of the rest (x, y), or for a solid organ or a bowel loop its own chart (world.charts: over
-and down the dome; along and around the loop), over which the renderer lays the blood map through the
-rest points of the chart's texels.
+and down the dome; along and around the loop; a fascia sheet on a solid organ takes the organ's), over
+which the renderer lays the blood map through the rest points of the chart's texels.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 
 from synthsurg.rng import uniform
 from synthsurg.spec import OrgansSpec
-from synthsurg.world.charts import dome_chart_mm, tube_chart_at_mm, tube_chart_mm
+from synthsurg.world.charts import dome_chart_mm, tube_chart_mm
 
 SINK_MM = 1.0  # a solid organ's rim lies this far below the bed (no crack between them)
 FASCIA_LIFT_MM = 0.8  # a fascia sheet's height over what lies below it
@@ -324,29 +324,15 @@ def sample_organs(spec: OrgansSpec, rng: np.random.Generator) -> list[tuple[str,
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class _Made:
-    """An organ as composed: its shape, rest vertices and what it lies on (for a sheet draped over it)."""
-
-    shape: object
-    vertices_mm: np.ndarray
-    support: object
-
-    def chart_at(self, points_mm: np.ndarray) -> np.ndarray:
-        """Chart coordinates of points near the organ (a solid organ's or a bowel loop's chart)."""
-        if isinstance(self.shape, Solid):
-            return self.shape.chart(points_mm, self.support)
-        return tube_chart_at_mm(points_mm, self.vertices_mm[:-2].reshape(-1, TUBE_SECTORS, 3), self.shape.radius_mm)
-
-
 def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_mm: float, spec: OrgansSpec,
             solid_texture: str, rng: np.random.Generator):
     """Bed plus organs: (vertices, faces, parts, envelope_mm, top_part, opacity, charts), the organs drawn from
     rng. Each organ lies on the envelope of what came before it (the bed alone for solid organs). top_part:
     which part is topmost at each grid point. opacity: per vertex, None when every part is opaque. charts: per
     part, its vertices' coordinates in a texture chart and whose chart that is: a solid organ's or a bowel
-    loop's own, and a fascia sheet's that of the charted organ it lies on (so a translucent sheet shows that
-    organ's look as the organ beside it does); None: the bed's planar map."""
+    loop's own, and a fascia sheet's that of the solid organ it lies on (so a translucent sheet shows that
+    organ's look as the organ beside it does; a loop's chart does not reach over the bed beside it, so a
+    sheet on a loop keeps the planar map); None: the bed's planar map."""
     xs = np.linspace(-size_mm / 2, size_mm / 2, grid)
     gx, gy = np.meshgrid(xs, xs)
     bed_z = bed_vertices_mm[:, 2].reshape(grid, grid)
@@ -355,7 +341,7 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
     verts, faces = [bed_vertices_mm], [bed_faces]
     opacity = [np.ones(len(bed_vertices_mm))]
     charts: list[tuple[np.ndarray, int] | None] = [None]
-    made: dict[int, _Made] = {}
+    solids: dict[int, Solid] = {}
     parts = [Part("bed", None, 0, len(bed_vertices_mm), 0, len(bed_faces))]
     n_v, n_f = len(bed_vertices_mm), len(bed_faces)
 
@@ -383,14 +369,15 @@ def compose(bed_vertices_mm: np.ndarray, bed_faces: np.ndarray, grid: int, size_
         parts.append(Part(kind, texture, n_v, len(v), n_f, len(f), (float(slide * np.cos(a)), float(slide * np.sin(a))),
                           under))
         opacity.append(shape.vertex_opacity() if kind == "fascia" else np.ones(len(v)))
+        owner = None if charts[under] is None else charts[under][1]  # the chart of what it lies on
         if kind in ("solid", "bowel"):  # its own chart
             charts.append((shape.chart(v, support), len(parts) - 1))
-        elif kind == "fascia" and charts[under] is not None:  # a sheet draped over a charted organ: in its chart
-            owner = charts[under][1]
-            charts.append((made[owner].chart_at(v), owner))
+        elif kind == "fascia" and owner is not None and parts[owner].kind == "solid":  # draped over a solid organ
+            charts.append((solids[owner].chart(v, bed), owner))  # its chart is a function of (x, y): also here
         else:
             charts.append(None)
-        made[len(parts) - 1] = _Made(shape, v, support)
+        if kind == "solid":
+            solids[len(parts) - 1] = shape
         verts.append(v)
         faces.append(f + n_v)
         n_v, n_f = n_v + len(v), n_f + len(f)

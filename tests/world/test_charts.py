@@ -4,7 +4,7 @@ row; its texels find their rest points."""
 import numpy as np
 import pytest
 
-from synthsurg.world.charts import dome_chart_mm, rest_points, stack, tube_chart_at_mm, tube_chart_mm
+from synthsurg.world.charts import dome_chart_mm, rest_points, stack, tube_chart_mm
 
 R, H = 20.0, 15.0  # a cone of radius 20 mm and height 15 mm: its slant is 25 mm over 20
 
@@ -64,20 +64,6 @@ def test_each_texel_finds_its_rest_point_and_a_seam_is_left_out():
     seam = atlas.copy()
     seam[1, 0] = 80.0
     assert np.isnan(rest_points(seam, rest, faces[:1], 0.5, (8, 10))).all()
-
-
-def test_points_near_a_tube_find_its_chart_as_its_own_vertices_do():
-    k = 12
-    angle = 2 * np.pi * np.arange(k) / k
-    x = np.linspace(0.0, 20.0, 11)  # a straight tube along x, radius 3, its centre 2 mm up
-    rings = np.stack([np.column_stack([np.full(k, xi), 3 * np.cos(angle), 2 + 3 * np.sin(angle)]) for xi in x])
-    own, found = tube_chart_mm(rings, 3.0), tube_chart_at_mm(rings.reshape(-1, 3), rings, 3.0)
-    assert found[:, 0] == pytest.approx(own[:, 0])
-    seam = 2 * np.pi * 3.0  # the bottom is 0 and all the way round: either
-    assert np.mod(found[:, 1] - own[:, 1] + seam / 2, seam) - seam / 2 == pytest.approx(np.zeros(len(own)), abs=1e-9)
-    # a sheet 1 mm over the top, between rings: along its x, around at the top (half way round)
-    over = np.array([[7.3, 0.0, 6.0], [12.9, 0.0, 6.0]])
-    assert np.allclose(tube_chart_at_mm(over, rings, 3.0), [[7.3, 3 * np.pi], [12.9, 3 * np.pi]])
 
 
 def test_a_domes_chart_runs_on_flat_past_its_rim():

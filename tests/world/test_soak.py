@@ -84,3 +84,18 @@ def test_no_stain_without_bleeding_or_for_the_geometry_pass():
     world = swab_over_a_pool()
     assert world.state(25).soak.shape == (S, S) and world.state(25, blood=False).soak is None
     assert plane_world(tool_meshes=world.tool_meshes, passes=world.passes).gauze_soak(1.0) is None
+
+
+def test_each_swab_has_its_block_of_the_stain_map_in_tool_order():
+    """Two swabs: the first laid on the pool from 0.5 to 1.5 s, the second laid 40 mm off it later; the map holds
+    the first's stain in its first block and nothing in the second's."""
+    import dataclasses
+
+    world = swab_over_a_pool()
+    first = world.passes[0]
+    second = dataclasses.replace(first, start_s=2.0, entry_mm=(30.0, 40.0, 20.0), exit_mm=(50.0, 40.0, 20.0))
+    both = dataclasses.replace(world, tool_meshes=world.tool_meshes * 2, passes=(first, second))
+    stains = both.gauze_soak(4.5)
+    assert stains.shape == (S, 2 * S)
+    assert np.array_equal(stains[:, :S], world.gauze_soak(4.5)) and stains[:, :S].max() == 1
+    assert stains[:, S:].max() == 0
