@@ -41,7 +41,8 @@ SENSORS = ("left", "right")
 # never hits, so BSDF samples add nothing to the image but their cost (a second ray and the BSDF's sampling)
 FRAME_INTEGRATOR = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
 BOTH = "both"  # the batch sensor of the two views
-PLANAR, CHARTED = "planar", "charted"  # a tissue part's uv: the bed's planar map, or its own chart in the atlas
+# a part's uv: the bed's planar map, or a chart in the atlas (its own, or for a sheet its solid organ's)
+PLANAR, CHARTED = "planar", "charted"
 CV_TO_MITSUBA_CAMERA = np.diag([-1.0, -1.0, 1.0, 1.0])  # OpenCV (x right, y down) -> Mitsuba (x left, y up)
 
 
@@ -111,8 +112,8 @@ class MitsubaRenderer:
         # both views side by side in one film (exactly 2W wide: the batch resizes its children's films to its share)
         scene[BOTH] = mi.load_dict({"type": "batch", **{name: scene[name] for name in SENSORS},
                                     "film": self._film(2 * self.width_px), "sampler": self._sampler()})
-        # the blood map over the planar map, and over the atlas of the parts with their own charts: per frame, the
-        # first as it is, the second remapped from it (self._atlas_maps)
+        # the blood map over the planar map, and over the atlas of the charted parts (organs and the sheets on solids):
+        # per frame, the first as it is, the second remapped from it (self._atlas_maps)
         self._blood = {PLANAR: self._blood_weight(), CHARTED: None}
         self._atlas_maps = None
         if self._blood[PLANAR] is not None and any(c is not None for c in tissue.charted or ()):
@@ -186,7 +187,7 @@ class MitsubaRenderer:
         return materials[key]
 
     def _atlas_blood(self):
-        """The blood map over the atlas of the parts' own charts (texel_mm of the world's blood map a texel), and
+        """The blood map over the atlas of the charted parts (texel_mm of the world's blood map a texel), and
         the remap that fills it from the world's map each frame: per texel, the world map's texel at the rest
         point there (charts.rest_points; none, where no chart covers it)."""
         mi, blood, tissue = self.mi, self.world.blood, self.world.tissue

@@ -52,7 +52,8 @@ def dome_chart_mm(xy_mm: np.ndarray, centre_mm, footprint_mm, height_mm, n: int 
     return length[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
 
 
-STACK_GAP_MM = 1.0  # between two charts in the atlas: a bilinear look-up at one's edge does not reach the next
+STACK_GAP_MM = 1.0  # between two charts in the atlas: at blood texels up to 0.5 mm, a bilinear look-up at one's
+# edge does not reach the next
 
 
 def stack(charts_mm: list[np.ndarray]) -> list[np.ndarray]:

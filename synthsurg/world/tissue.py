@@ -33,7 +33,8 @@ class TissueMesh:
     top_part: np.ndarray | None = None  # (grid, grid) index of the part topmost there; None: the bed everywhere
     opacity: np.ndarray | None = None  # (N,) per vertex, < 1 on translucent sheets; None: all opaque
     # per part, the part whose texture chart its uv is in (world.charts; atlas mm at the bed's texture scale: an
-    # organ's own, or for a sheet the organ it lies on), None: the bed's planar map; None for all: every part's is
+    # organ's own, or for a sheet the solid organ under it, through any sheets between), None: the bed's planar
+    # map; the field None: every part's uv is the planar map
     charted: tuple[int | None, ...] | None = None
 
     @property
@@ -106,7 +107,8 @@ def with_organs(bed: TissueMesh, spec: OrgansSpec, size_mm: float, solid_texture
                 rng: np.random.Generator) -> TissueMesh:
     """The bed with the organs of `spec` lying on it (the bed unchanged when there are none); texture
     coordinates of every part from the bed's planar map of the rest (x, y), but for a part with its own chart
-    (a solid organ, a bowel loop, and a fascia sheet over one): its chart coordinates at the bed's texture scale,
+    (a solid organ, a bowel loop, and a fascia sheet on a solid organ): its chart coordinates at the bed's
+    texture scale,
     the charts stacked in an atlas (each its own rows, so two loops start at different places of the tiling
     texture too)."""
     vertices, faces, parts, envelope, top, opacity, charts = compose(bed.vertices_mm, bed.faces, bed.grid, size_mm,

@@ -109,8 +109,9 @@ def test_composed_tissue_parts_envelope_and_uv():
         planar[part.vertices] = owner is None
         if part.kind in ("solid", "bowel"):  # a solid organ or a bowel loop: its own chart
             assert owner == i
-        elif part.kind == "fascia":  # a sheet: the chart of the solid organ it lies on, if it does
-            assert owner == (part.under if tissue.parts[part.under].kind == "solid" else None)
+        elif part.kind == "fascia":  # a sheet: the chart of the solid organ under it (through any sheets), if any
+            below = tissue.charted[part.under]
+            assert owner == (below if below is not None and tissue.parts[below].kind == "solid" else None)
         else:
             assert owner is None
     assert np.allclose(tissue.uv[planar], uv[planar])  # every other part: the bed's planar map

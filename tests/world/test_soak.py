@@ -12,7 +12,7 @@ S = SOAK_TEXELS
 CENTRES = (np.arange(S) + 0.5) / S  # texel centres in uv
 
 
-def test_texel_values_are_the_grids_bilinear_at_the_texel_centres():
+def test_at_texels_is_the_grids_bilinear_at_the_texel_centres():
     # a linear function of the grid's row and column, which bilinear interpolation reproduces exactly
     rows, cols = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="ij")
     got = at_texels((10 * rows + 3 * cols).reshape(-1, 1), 5).reshape(S, S)
