@@ -95,7 +95,7 @@ class MitsubaRenderer:
             self._parts.append((i, vertices, faces))
             self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[vertices],
                                                    np.searchsorted(vertices, tissue.faces[faces]), tissue.uv[vertices])
-        swabs = [i for i, tm in enumerate(world.tool_meshes) if tm.kind == GAUZE]
+        swabs = world.swabs
         for i, tm in enumerate(world.tool_meshes):
             if tm.kind == GAUZE:  # the n swabs side by side in u, as their stains lie in World.gauze_soak's map
                 uv = (tm.uv + [swabs.index(i), 0]) / [len(swabs), 1]

@@ -56,7 +56,8 @@ class World:
     target_mm: np.ndarray  # where the camera first looks
     blood: BloodMap | None = None  # None: no bleeding in this video
     gloss: float = 1.0  # this video's specular roughness is divided by this
-    # the swabs' soak samples met so far, by (tool, step): a cache (each is a pure function of its time)
+    # the swabs' soak samples met so far, by (tool, step), and a finished pass's stain, by (tool, "end"): a cache
+    # (each is a pure function of its time)
     _soak_samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False)
 
     @property
@@ -68,6 +69,11 @@ class World:
         """What each tool is as an occluder, by its surface code - 1: `suture` (a needle and its thread, event
         n_o), `gauze` (a swab, event g_o) or `tool` (an instrument, event i_o)."""
         return tuple(m.kind if m.kind in (SUTURE, GAUZE) else "tool" for m in self.tool_meshes)
+
+    @property
+    def swabs(self) -> list[int]:
+        """The indices of the tools that are gauze swabs, in tool order (their blocks of the stain map)."""
+        return [i for i, m in enumerate(self.tool_meshes) if m.kind == GAUZE]
 
     def time_s(self, frame: int) -> float:
         return frame / self.spec.video.fps_hz
@@ -147,16 +153,22 @@ class World:
     def gauze_soak(self, t_s: float) -> np.ndarray | None:
         """(SOAK_TEXELS, n SOAK_TEXELS) float32: the stain of each of the video's n swabs at t_s (world.soak),
         side by side in tool order; None without bleeding or without a swab."""
-        swabs = [i for i, m in enumerate(self.tool_meshes) if m.kind == GAUZE]
+        swabs = self.swabs
         if self.blood is None or not swabs:
             return None
         maps = []
         for i in swabs:
             tp = self.passes[i]
-            samples = [self._soak_sample(i, k) for k in sample_steps(tp.start_s, tp.start_s + tp.duration_s, t_s)]
+            end = tp.start_s + tp.duration_s
+            if t_s > end and (i, "end") in self._soak_samples:  # a finished pass's stain stays as it was
+                maps.append(self._soak_samples[i, "end"])
+                continue
+            samples = [self._soak_sample(i, k) for k in sample_steps(tp.start_s, end, t_s)]
             if tp.active(t_s):
                 samples.append(self._soak_sample(i, t_s))
             maps.append(stain(samples))
+            if t_s > end:
+                self._soak_samples[i, "end"] = maps[-1]
         return np.concatenate(maps, axis=1)
 
     def _soak_sample(self, tool: int, at) -> np.ndarray:
