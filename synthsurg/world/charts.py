@@ -11,6 +11,7 @@ import numpy as np
 
 DOME_ANGLES = 720  # a dome chart's table of directions (a quarter degree apart)
 SUBPIXEL_BITS = 8  # the rasteriser's fixed-point precision
+REST_CHUNK = 1 << 16  # atlas texels interpolated at once
 
 
 def tube_chart_mm(rings_mm: np.ndarray, radius_mm: float) -> np.ndarray:
@@ -86,12 +87,14 @@ def rest_points(atlas_mm: np.ndarray, rest_mm: np.ndarray, faces: np.ndarray, te
     for f in np.flatnonzero((atlas_edge <= 4 * np.maximum(rest_edge, 1e-9)) & (area > 1e-6)):
         cv.fillConvexPoly(ids, fixed[f], int(f), lineType=cv.LINE_8, shift=SUBPIXEL_BITS)
     out = np.full((h, w, 2), np.nan)
-    i, j = np.nonzero(ids >= 0)
-    f = ids[i, j]
-    a, b, c = p[f, 0], p[f, 1], p[f, 2]
-    e1, e2, x = b - a, c - a, np.column_stack([j, i]) - a
-    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    u = (x[:, 0] * e2[:, 1] - x[:, 1] * e2[:, 0]) / det
-    v = (e1[:, 0] * x[:, 1] - e1[:, 1] * x[:, 0]) / det
-    out[i, j] = ((1 - u - v)[:, None] * q[f, 0] + u[:, None] * q[f, 1] + v[:, None] * q[f, 2])[:, :2]
+    covered = np.flatnonzero(ids >= 0)
+    for start in range(0, len(covered), REST_CHUNK):  # in chunks: a large atlas's temporaries stay small
+        i, j = np.divmod(covered[start:start + REST_CHUNK], w)
+        f = ids[i, j]
+        a, b, c = p[f, 0], p[f, 1], p[f, 2]
+        e1, e2, x = b - a, c - a, np.column_stack([j, i]) - a
+        det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        u = (x[:, 0] * e2[:, 1] - x[:, 1] * e2[:, 0]) / det
+        v = (e1[:, 0] * x[:, 1] - e1[:, 1] * x[:, 0]) / det
+        out[i, j] = ((1 - u - v)[:, None] * q[f, 0] + u[:, None] * q[f, 1] + v[:, None] * q[f, 2])[:, :2]
     return out

@@ -47,7 +47,9 @@ def test_charts_stack_in_the_atlas_each_from_zero_along_it():
     assert np.allclose(stack([a, b, a]), [[-5.0, 0.0], [25.0, 56.0], [-5.0, 82.0]])  # 1 mm apart
 
 
-def test_each_texel_finds_its_rest_point_and_a_seam_is_left_out():
+@pytest.mark.parametrize("chunk", [1 << 16, 5])  # all covered texels at once, or 5 at a time
+def test_each_texel_finds_its_rest_point_and_a_seam_is_left_out(monkeypatch, chunk):
+    monkeypatch.setattr("synthsurg.world.charts.REST_CHUNK", chunk)
     # a 4 x 3 mm rectangle of the atlas (two triangles) onto a rest rectangle turned a quarter and halved
     atlas = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]])
     rest = np.column_stack([10 - 0.5 * atlas[:, 1], 20 + 0.5 * atlas[:, 0], np.zeros(4)])
