@@ -120,6 +120,7 @@ class MitsubaRenderer:
             self._blood[CHARTED], self._atlas_maps = self._atlas_blood()
         self._blood_params = {k: mi.traverse(b) for k, b in self._blood.items() if b is not None}
         materials: dict = {}  # parts of one look share one material (its bitmaps loaded once)
+        self._map_textures: dict = {}  # id(a part's maps) -> its albedo, roughness and bump textures
         for i, vertices, _ in self._parts:
             mesh = self._meshes[part_key(i)]
             if self._look(i)[3] is not None:
@@ -247,21 +248,25 @@ class MitsubaRenderer:
         bump_mm = spec.bump_mm if kind == "bed" else KIND_BUMP_MM[kind]
 
         # one albedo texture object under both plastics: the kernel then looks it up once per sample, not
-        # twice (drjit merges the two identical look-ups), about 10 % of a tissue frame's render
-        albedo = mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
-                               "raw": False})
+        # twice (drjit merges the two identical look-ups), about 10 % of a tissue frame's render; and a part's
+        # textures loaded once for both its looks (its chart's, and the planar map's under a sheet): 20 MB each
+        if id(maps) not in self._map_textures:
+            def grey(img: np.ndarray, scale: float = 1.0):
+                return mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap((img.astype(np.float32) * (scale / 255))[
+                    ..., None]), "raw": True})
+
+            self._map_textures[id(maps)] = (
+                mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
+                              "raw": False}), grey(maps.roughness), grey(maps.bump, bump_mm) if bump_mm else None)
+        albedo, roughness, bump = self._map_textures[id(maps)]
 
         def plastic(alpha: float) -> dict:
             return {"type": "roughplastic", "distribution": "ggx", "alpha": alpha, "int_ior": 1.38, "nonlinear": True,
                     "diffuse_reflectance": albedo}
 
-        def grey(img: np.ndarray, scale: float = 1.0) -> dict:
-            return {"type": "bitmap", "bitmap": mi.Bitmap((img.astype(np.float32) * (scale / 255))[..., None]), "raw": True}
-
-        bsdf = {"type": "blendbsdf", "weight": grey(maps.roughness), "bsdf_0": plastic(rough[0]),
-                "bsdf_1": plastic(rough[1])}
+        bsdf = {"type": "blendbsdf", "weight": roughness, "bsdf_0": plastic(rough[0]), "bsdf_1": plastic(rough[1])}
         if bump_mm:
-            bsdf = {"type": "bumpmap", "arbitrary": grey(maps.bump, bump_mm), "bsdf": bsdf}
+            bsdf = {"type": "bumpmap", "arbitrary": bump, "bsdf": bsdf}
         if blood_weight is not None:
             film = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.04, "int_ior": 1.36, "nonlinear": True,
                     "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}}
