@@ -236,29 +236,36 @@ class MitsubaRenderer:
             bsdf = {"type": "blendbsdf", "weight": soak, "bsdf_0": bsdf, "bsdf_1": cotton(GAUZE_SOAKED)}
         return {"type": "twosided", "bsdf": bsdf}
 
+    def _textures(self, part: int, bump_mm: float) -> tuple:
+        """Part's albedo, roughness and bump (None without relief) textures, loaded once for both its looks (its
+        chart's, and the planar map's under a sheet): a second copy was 46-67 MB."""
+        mi, maps = self.mi, self.world.maps[part]
+
+        def grey(img: np.ndarray, scale: float = 1.0):
+            img = (img.astype(np.float32) * (scale / 255))[..., None]
+            return mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(img), "raw": True})
+
+        if id(maps) not in self._map_textures:
+            self._map_textures[id(maps)] = (
+                mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
+                              "raw": False}),
+                grey(maps.roughness), grey(maps.bump, bump_mm) if bump_mm else None)
+        return self._map_textures[id(maps)]
+
     def _tissue_bsdf(self, part: int, blood_weight):
         """Wet tissue: a plastic-like BSDF (water's film over a diffuse layer) blended per texel between a
         smooth wet and a rougher dry one by the roughness map, under the bump map's relief; where the
         world bleeds, blended again with glossy blood by the blood map (updated per frame). Each part has
         its own maps and its kind's roughness, divided by the video's gloss."""
-        mi, maps, spec = self.mi, self.world.maps[part], self.world.spec.tissue
+        mi, spec = self.mi, self.world.spec.tissue
         kind = self.world.tissue.parts[part].kind
         rough = spec.roughness if kind == "bed" else KIND_ROUGHNESS[kind]
         rough = tuple(float(np.clip(r / self.world.gloss, 0.01, 1.0)) for r in rough)
         bump_mm = spec.bump_mm if kind == "bed" else KIND_BUMP_MM[kind]
 
         # one albedo texture object under both plastics: the kernel then looks it up once per sample, not
-        # twice (drjit merges the two identical look-ups), about 10 % of a tissue frame's render; and a part's
-        # textures loaded once for both its looks (its chart's, and the planar map's under a sheet): 20 MB each
-        if id(maps) not in self._map_textures:
-            def grey(img: np.ndarray, scale: float = 1.0):
-                return mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap((img.astype(np.float32) * (scale / 255))[
-                    ..., None]), "raw": True})
-
-            self._map_textures[id(maps)] = (
-                mi.load_dict({"type": "bitmap", "bitmap": mi.Bitmap(maps.albedo), "filter_type": "bilinear",
-                              "raw": False}), grey(maps.roughness), grey(maps.bump, bump_mm) if bump_mm else None)
-        albedo, roughness, bump = self._map_textures[id(maps)]
+        # twice (drjit merges the two identical look-ups), about 10 % of a tissue frame's render
+        albedo, roughness, bump = self._textures(part, bump_mm)
 
         def plastic(alpha: float) -> dict:
             return {"type": "roughplastic", "distribution": "ggx", "alpha": alpha, "int_ior": 1.38, "nonlinear": True,
