@@ -3,7 +3,7 @@
 Each video's world and keypoint draws are those `generate.py` makes; the labels need only the ray casts
 (`stages.labels_only`), so a video costs about a minute here instead of the 10-40 minutes of a render and a
 CSRT run. It gives what `stats` computes from the ground truth alone - 2D and 3D speed, distance range,
-ignore share and discontinuities - per video and their mean (the paper's value in brackets with --paper).
+ignore share and discontinuities - per video and their mean (the paper's value in brackets).
 NCC and the tracker scores need the images: `presets_vs_paper.py`. Differences from `stats` on the rendered
 dataset: only the last digits of the 3D figures (Q here comes from the calibration before it is written).
 
@@ -28,7 +28,7 @@ from synthsurg.truth.video_truth import VideoTruth
 from synthsurg.world.rig import ideal_view
 from synthsurg.world.timeline import build_world
 
-from presets_vs_paper import MATCH  # each preset's SurgT case (this folder is on the path of its scripts)
+from presets_vs_paper import MATCH, PAPER  # each preset's SurgT case (this folder is on the path of its scripts)
 
 STATS = ("vel_2d_px_per_frame", "vel_3d_mm_per_frame", "distance_range_mm", "ignore_pct", "discontinuities")
 
@@ -57,9 +57,9 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=750)
     ap.add_argument("--videos", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--paper", type=Path, help="surgt_paper_figures.yaml: the paper's values in brackets")
+    ap.add_argument("--paper", type=Path, default=PAPER, help="the paper's figures (default: %(default)s)")
     args = ap.parse_args()
-    paper = yaml.safe_load(args.paper.read_text()) if args.paper else None
+    paper = yaml.safe_load(args.paper.read_text())
     print("| preset | video | " + " | ".join(STATS) + " | draw | s |")
     print("|---" * (len(STATS) + 4) + "|")
     for name in args.presets:

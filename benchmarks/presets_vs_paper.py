@@ -3,8 +3,8 @@
 Renders `--videos` videos of `--frames` frames per preset at its native resolution (or
 `--resolution`), runs `stats` and CSRT on them, and prints measured next to paper values.
 
-    python benchmarks/presets_vs_paper.py --paper ../shared/reference/surgt_paper_figures.yaml \
-        [--presets rigid-cadaver ...] [--frames 250] [--videos 1] [--out DIR]
+    python benchmarks/presets_vs_paper.py [--presets rigid-cadaver ...] [--frames 250] [--videos 1] [--out DIR]
+        [--paper PATH]   # default: benchmarks/reference/surgt_paper_figures.yaml
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ from synthsurg.surgt.report import evaluate_subset
 from synthsurg.surgt.stats import subset_stats
 from synthsurg.trackers import get_tracker
 
+# the SurgT paper's figures, in the repository with their source (benchmarks/reference/README.md)
+PAPER = Path(__file__).resolve().parent / "reference" / "surgt_paper_figures.yaml"
 # preset -> (subset, case) of the paper whose description it imitates
 MATCH = {"rigid-cadaver": ("test", "case_1"), "kidney-probe": ("validation", "case_2"),
          "nephrectomy-lowres": ("validation", "case_3"), "beating-heart": ("test", "case_4"),
@@ -36,7 +38,7 @@ STATS = ("vel_2d_px_per_frame", "vel_3d_mm_per_frame", "distance_range_mm", "ign
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--paper", type=Path, required=True)
+    ap.add_argument("--paper", type=Path, default=PAPER)
     ap.add_argument("--presets", nargs="+", default=list(MATCH))
     ap.add_argument("--frames", type=int, default=250)
     ap.add_argument("--videos", type=int, default=1)
