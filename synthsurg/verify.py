@@ -22,8 +22,6 @@ With dense.npz (and tracks.npz), per frame:
     |difference|) fits no more than 10% worse than the flow moved by 1 px in any direction, in frames
     whose images can tell (a 2 px move fits 10% worse; not where a tool fills the view, saturation or
     haze); not for interlaced videos, whose rows come from two frames, each at its own auto-exposure.
-    Measured on 7 short videos (6 presets): no false alarm in 163 judged frames; a flow moved by 1 or
-    1.5 px caught in 96% of them.
 The first disagreement of each kind is reported on one line naming the video and frame.
 """
 

@@ -1,8 +1,8 @@
 """The tissue faces a video's cameras can show: the renderer builds only those.
 
 Mitsuba rebuilds the whole scene's acceleration structure whenever a shape moves, at a cost in
-proportion to its triangles (about 0.4 us each on 2 cores, 27 ms a frame for a 180 x 180 bed), and the
-tissue moves in every frame. Much of the bed lies outside the view all video long (94 % of it for the
+proportion to its triangles, and the
+tissue moves in every frame. Much of the bed lies outside the view all video long (most of it for the
 static close scope of beating-heart), so leaving it out of the scene changes no ray cast into a view:
 not the truth's, and not the image's (beyond the few pixels by which two renderers of one scene differ).
 

@@ -238,7 +238,7 @@ class MitsubaRenderer:
 
     def _textures(self, part: int, bump_mm: float) -> tuple:
         """Part's albedo, roughness and bump (None without relief) textures, loaded once for both its looks (its
-        chart's, and the planar map's under a sheet): a second copy was 46-67 MB."""
+        chart's, and the planar map's under a sheet): each map is large, so a second copy would cost memory."""
         mi, maps = self.mi, self.world.maps[part]
 
         def grey(img: np.ndarray, scale: float = 1.0):
@@ -264,7 +264,7 @@ class MitsubaRenderer:
         bump_mm = spec.bump_mm if kind == "bed" else KIND_BUMP_MM[kind]
 
         # one albedo texture object under both plastics: the kernel then looks it up once per sample, not
-        # twice (drjit merges the two identical look-ups), about 10 % of a tissue frame's render
+        # twice (drjit merges the two identical look-ups)
         albedo, roughness, bump = self._textures(part, bump_mm)
 
         def plastic(alpha: float) -> dict:

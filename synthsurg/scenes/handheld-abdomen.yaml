@@ -9,6 +9,6 @@ tools: {passes_per_min: [4, 8], kind: instruments, jaw_hz: [0.3, 1.0], gauze: 0.
 camera: {path: handheld, distance_mm: [45, 75], tremor_deg: 0.4, drift_mm: 12.0}
 blood: {bleeds_per_min: [1, 3], hold_s: [1, 3], streams_per_min: [1, 2]}
 # two keypoints drawn per kept one, the clearer over the video kept: a drifting hand hides points behind
-# the organs' flanks at times, and an annotator picks one they can follow (docs/presets.md, sixteenth session)
+# the organs' flanks at times, and an annotator picks one they can follow (docs/presets.md)
 truth: {difficult_motion_px: 12, span_gap_frames: 3, draw_candidates: 2}
 optics: {vignetting: 0.35, noise_levels: 2.5, auto_exposure: true}

@@ -1,6 +1,6 @@
 # The default: each case drawn (from the seed) among the SurgT-like case presets, each scaled down
 # from its native resolution to at most 400 px wide, 200 frames per video, so that
-# `python generate.py --n 50` renders in about 25 minutes on a 2-core CPU (README).
+# `python generate.py --n 50` is a short job on a CPU (docs/performance.md).
 mix: [rigid-cadaver, kidney-probe, nephrectomy-lowres, beating-heart, handheld-abdomen]
 max_width_px: 400
 video: {n_frames: 200}
