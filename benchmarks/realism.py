@@ -7,7 +7,7 @@ half at all its frames. Prints real, ours (mean over videos, min-max), ours/real
 a* and b*, the difference and relative error) and whether ours is within 20 % of real.
 
     python benchmarks/realism.py DATASET [--frames 0,50,100,150] [--videos N] \
-        [--real ../shared/reference/real_stereo_clip] [--sheet sheet.png] [--json realism.json]
+        [--real PATH] [--sheet sheet.png] [--json realism.json]
 
 The real clip defaults to the repository's copy of it (tests/format/real_clip, with its NOTICE).
 """
@@ -29,7 +29,7 @@ from synthsurg.format.video import read_frames, split_stereo
 from synthsurg.surgt.image_stats import STAT_NAMES, WIDTH_PX, image_stats
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_REAL = REPO / "tests" / "format" / "real_clip"  # a byte-identical copy of ../shared/reference/real_stereo_clip
+DEFAULT_REAL = REPO / "tests" / "format" / "real_clip"  # the SurgT labelling tool's sample clip (its NOTICE.md)
 WITHIN = 0.20
 SIGNED = {"lab_a_mean", "lab_b_mean"}  # reported as a difference; the rest as a ratio
 PCT = {"specular_fraction", "red_dominant_fraction"}  # printed in %
