@@ -4,7 +4,7 @@ Renders `--frames` frames of a preset at its native resolution (losslessly, crf 
 at each CRF as the generator does, and prints bits per pixel and PSNR against the lossless frames,
 next to the bits per pixel of the real clip (same layout: stacked views).
 
-    python benchmarks/h264_quality.py --real ../shared/reference/real_stereo_clip/video.mp4 \
+    python benchmarks/h264_quality.py --real tests/format/real_clip/video.mp4 \
         [--preset rigid-cadaver] [--frames 20] [--crf 18 23 28]
 """
 

@@ -6,8 +6,8 @@ tissue face built (`cull=False`), against the renderer's default of only the fac
 
     python benchmarks/update_share.py [--frames 30] [--preset mixed] [--spp 2]
 
-Target: with organs, update stays a minor share of the frame (it was 24 % of a video's time with the bed
-alone, benchmarks/scale.py, 2026-12-15); a rigid scene (rigid-cadaver) uploads nothing after its first frame.
+Target: with organs, update stays a minor share of the frame; a rigid scene (rigid-cadaver) uploads nothing
+after its first frame.
 """
 
 from __future__ import annotations
