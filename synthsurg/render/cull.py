@@ -1,9 +1,8 @@
 """The tissue faces a video's cameras can show: the renderer builds only those.
 
 Mitsuba rebuilds the whole scene's acceleration structure whenever a shape moves, at a cost in
-proportion to its triangles, and the
-tissue moves in every frame. Much of the bed lies outside the view all video long (most of it for the
-static close scope of beating-heart), so leaving it out of the scene changes no ray cast into a view:
+proportion to its triangles, and the tissue moves in every frame. Much of the bed lies outside the view
+all video long (most of it for the static close scope of beating-heart), so leaving it out of the scene changes no ray cast into a view:
 not the truth's, and not the image's (beyond the few pixels by which two renderers of one scene differ).
 
 A face is kept when one of its vertices, where it is in some frame (and sub-frame, with motion blur),
