@@ -5,6 +5,7 @@ import re
 from pathlib import Path
 
 import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 DOCS = sorted([REPO / "README.md", REPO / "CHANGELOG.md", REPO / "benchmarks" / "README.md",
@@ -40,3 +41,11 @@ def test_no_commit_hashes_or_machine_paths(doc: Path):
 
 def test_readme_is_short():
     assert len((REPO / "README.md").read_text().splitlines()) <= 200
+
+
+def test_licence_and_citation():
+    licence = (REPO / "LICENSE").read_text()
+    assert all(line in licence for line in ("Apache License", "Version 2.0, January 2004", "END OF TERMS AND CONDITIONS"))
+    cff = yaml.safe_load((REPO / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["license"] == "Apache-2.0" and cff["type"] == "software"
+    assert "10.1016/j.media.2023.102985" in [r.get("doi") for r in cff["references"]]  # the SurgT paper
