@@ -10,7 +10,7 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n", type=int, default=50, help="number of videos (default 50)")
     p.add_argument("--out", type=Path, default=Path("synthsurg_dataset"), help="output folder")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--preset", default="mixed", help="scene preset name (synthsurg/scenes/NAME.yaml) or a YAML path (default: mixed)")
+    p.add_argument("--preset", default="mixed", help="scene preset name (scenes/NAME.yaml) or a YAML path (default: mixed)")
     p.add_argument("--frames", type=int, help="frames per video (default: the preset's)")
     p.add_argument("--fps", type=float, help="frame rate in Hz (default: the preset's)")
     p.add_argument("--resolution", help="WxH of one view (default: the preset's)")

@@ -15,15 +15,15 @@ from typing import Any
 
 import yaml
 
+from synthsurg.data import data_dir
 from synthsurg.errors import InputError
 from synthsurg.format.names import is_name
 
 Range = tuple[float, float]
 
-_PACKAGE = Path(__file__).resolve().parent  # presets and textures are package data (pyproject.toml)
-SCENES_DIR = _PACKAGE / "scenes"
-TEXTURES_DIR = _PACKAGE / "textures"
-MAP_NAMES = ("albedo", "roughness", "bump", "vessels")  # a library texture: synthsurg/textures/NAME_{MAP}.png
+SCENES_DIR = data_dir("scenes")  # presets and textures are package data (pyproject.toml)
+TEXTURES_DIR = data_dir("textures")
+MAP_NAMES = ("albedo", "roughness", "bump", "vessels")  # a library texture: textures/NAME_{MAP}.png
 
 
 def _f(default, lo=None, hi=None, doc=""):
@@ -70,7 +70,7 @@ class TissueSpec:
     lobe_height_mm: Range = _f((3.0, 8.0), 0, 100)
     lobe_length_mm: Range = _f((20.0, 60.0), 0, 500, "length of a lobe's straight part (capsule-shaped ends)")
     lobe_bend_per_mm: Range = _f((-0.02, 0.02), -1, 1, "curvature of a lobe's centre line")
-    texture: str = _f("procedural", doc="procedural (drawn per video) | a library texture in synthsurg/textures/ "
+    texture: str = _f("procedural", doc="procedural (drawn per video) | a library texture in textures/ "
                       "(kidney, ...)")
     palette: str = _f("abdomen", doc="colours of a procedural texture: abdomen | kidney | heart | liver | bowel | fat | fascia | peritoneum")
     texture_px: int = _f(1024, 32, 8192, "procedural texture size")

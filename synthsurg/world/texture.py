@@ -4,7 +4,7 @@ layer painted into the albedo (so that a video can paint more of it: `with_vesse
 
 Every map tiles (noise is synthesised on a torus by FFT, vessels wrap around the edges), so a video
 can place a library texture at its own offset and rotation. Deterministic from the generator.
-synthsurg/textures/make_textures.py writes the committed library (synthsurg/textures/NAME_{albedo,roughness,bump,vessels}.png).
+synthsurg/world/make_textures.py writes the committed library (textures/NAME_{albedo,roughness,bump,vessels}.png).
 """
 
 from __future__ import annotations
@@ -262,7 +262,7 @@ def save_maps(maps: TissueMaps, folder: Path, name: str) -> None:
 
 @functools.lru_cache(maxsize=16)
 def load_maps(name: str, folder: Path = TEXTURES_DIR) -> TissueMaps:
-    """A library texture (synthsurg/textures/NAME_*.png; spec validation has checked that it exists), read
+    """A library texture (textures/NAME_*.png; spec validation has checked that it exists), read
     once per process (read-only arrays)."""
     out = {}
     for m in MAP_NAMES:

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from synthsurg.textures import make_textures
+from synthsurg.world import make_textures
 from synthsurg.world.texture import MAP_NAMES, PALETTES, load_maps, periodic_noise, tissue_maps, vessel_mask
 
 

@@ -1,7 +1,7 @@
-"""Writes the committed texture library: synthsurg/textures/NAME_{albedo,roughness,bump,vessels}.png, tiling;
+"""Writes the committed texture library: textures/NAME_{albedo,roughness,bump,vessels}.png, tiling;
 1024 px for the beds and the large organs (sharp capillaries at 1280x1024), 512 px for fat and fascia.
 
-    python -m synthsurg.textures.make_textures [--out synthsurg/textures]
+    python -m synthsurg.world.make_textures [--out textures]
 
 Each NAME is a palette of synthsurg.world.texture, drawn from a fixed seed, so a rerun gives the
 same files (the test suite checks that the committed ones are what this script makes).

@@ -1,0 +1,1 @@
+"""The scene presets, NAME.yaml, shipped as package data (`synthsurg.scenes` in an installed wheel)."""
