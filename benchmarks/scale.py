@@ -202,7 +202,7 @@ def run_ray(args, out: Path, cpus: int, max_calls: int):
             progress.finished = noted
             super().run(tasks, progress)
 
-    ns = argparse.Namespace(preset=args.preset, frames=args.frames, fps=None, spp=args.spp, resolution=None)
+    ns = argparse.Namespace(preset=args.preset, frames=args.frames, fps=None, spp=args.spp, resolution=None, set=[])
     executor = TimedRayExecutor(cpus_per_video=cpus, max_calls=max_calls)
     saved = ray_executor.render_task
     ray_executor.render_task = timed_render_task  # RayExecutor.run makes its remote function from this name

@@ -206,8 +206,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from synthsurg import __version__
+
     parser = argparse.ArgumentParser(prog="synthsurg", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"synthsurg {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     ev = sub.add_parser("evaluate", help="score a tracker on a SurgT-format dataset")
     ev.add_argument("path", type=Path, help="dataset folder or its config.yaml")
@@ -274,6 +277,9 @@ def main(argv: list[str] | None = None) -> int:
     add_generate_parser(sub)
 
     args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
     try:
         return args.func(args)
     except InputError as e:

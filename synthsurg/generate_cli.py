@@ -7,6 +7,9 @@ from pathlib import Path
 
 
 def add_generate_arguments(p: argparse.ArgumentParser) -> None:
+    from synthsurg import __version__
+
+    p.add_argument("--version", action="version", version=f"synthsurg {__version__}")
     p.add_argument("--n", type=int, default=50, help="number of videos (default 50)")
     p.add_argument("--out", type=Path, default=Path("synthsurg_dataset"), help="output folder")
     p.add_argument("--seed", type=int, default=0)
@@ -15,6 +18,10 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=float, help="frame rate in Hz (default: the preset's)")
     p.add_argument("--resolution", help="WxH of one view (default: the preset's)")
     p.add_argument("--spp", type=int, help="samples per pixel (default: the preset's)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set any spec key of every preset, e.g. --set tools.passes_per_min=0 --set video.stack=vertical "
+                        "(the value is YAML: 2.5, true, [1, 3]); checked as a preset's keys are; docs/spec.md lists them")
+    p.add_argument("--list-presets", action="store_true", help="list the presets (name, native size, what it shows) and exit")
     p.add_argument("--videos-per-case", type=int, default=4, help="videos grouped per case (default 4, as SurgT)")
     p.add_argument("--keypoints", type=int, default=1, help="tracked keypoints per video (default 1)")
     p.add_argument("--tracks", type=int, default=0, help="also write N dense tissue point tracks per video (tracks.npz)")
@@ -44,7 +51,18 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
                         "that raised an error is not retried (default 3)")
 
 
+def list_presets() -> str:
+    from synthsurg.spec import preset_names, preset_summary
+
+    rows = [(name, *preset_summary(name)) for name in preset_names()]
+    wide = [max(len(r[i]) for r in rows) for i in (0, 1)]
+    return "\n".join(f"{name:<{wide[0]}}  {size:<{wide[1]}}  {about}" for name, size, about in rows)
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
+    if args.list_presets:
+        print(list_presets())
+        return 0
     from synthsurg.pipeline import generate_from_args
 
     return generate_from_args(args)

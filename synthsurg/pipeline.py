@@ -34,7 +34,7 @@ from synthsurg.files import atomic_write_text, sha256_of, stale_partials
 from synthsurg.format.gt_exact import read_exact
 from synthsurg.format.rules import anchors, eao_window, subsequence_lengths
 from synthsurg.format.surgt import config_to_yaml, dump_yaml, read_gt, read_info
-from synthsurg.spec import Plan, SceneSpec, load_plan, spec_to_dict
+from synthsurg.spec import Plan, SceneSpec, load_plan, parse_override, spec_to_dict
 from synthsurg.world.timeline import build_world
 
 SUBSET = "test"
@@ -174,6 +174,7 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
         overrides["video.spp"] = args.spp
     if args.resolution is not None:
         overrides["video.width_px"], overrides["video.height_px"] = parse_resolution(args.resolution)
+    overrides.update(parse_override(text) for text in args.set)
     return load_plan(args.preset, overrides)
 
 

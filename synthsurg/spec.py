@@ -7,7 +7,9 @@ are sampled per video. Units are in the names (_mm, _px, _hz, _s, _deg).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -436,6 +438,67 @@ def load_plan(name_or_path: str, overrides: dict[str, Any] | None = None) -> Pla
         extra.update(overrides or {})
         choices.append(load_preset(name, extra))
     return Plan(path.stem, tuple(choices))
+
+
+def spec_fields(cls=SceneSpec, prefix: str = "") -> dict[str, tuple[Any, dataclasses.Field]]:
+    """Every settable key of a spec, dotted ("tools.passes_per_min"), with its type hint and field."""
+    hints = typing.get_type_hints(cls)
+    out = {}
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            out.update(spec_fields(hints[f.name], f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = (hints[f.name], f)
+    return out
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """One `--set KEY=VALUE`: a dotted spec key and its value read as YAML (0, 2.5, true, [1, 3], vertical),
+    validated as the same key in a preset is (type, range, choices)."""
+    key, sep, value_text = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise InputError(f"--set {text!r}: expected KEY=VALUE, e.g. tools.passes_per_min=0")
+    known = spec_fields()
+    if key not in known:
+        close = difflib.get_close_matches(key, known, n=3)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise InputError(f"--set {key}: unknown spec key{hint}; docs/spec.md lists every key")
+    try:
+        value = yaml.safe_load(value_text)
+    except yaml.YAMLError:
+        raise InputError(f"--set {key}: {value_text!r} is not a YAML value") from None
+    raw: dict = {}
+    *parents, leaf = key.split(".")
+    node = raw
+    for name in parents:
+        node = node.setdefault(name, {})
+    node[leaf] = value
+    spec_from_dict(raw, "--set")
+    return key, value
+
+
+def preset_names() -> list[str]:
+    return sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
+
+
+def preset_summary(name: str) -> tuple[str, str]:
+    """A preset's native size (or what it mixes) and the first sentence of its leading comment."""
+    path = preset_path(name)
+    text = path.read_text(encoding="utf-8")
+    head = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        head.append(line.lstrip("#").strip())
+    found = re.match(r"(.+?\.)(\s+[A-Z]|$)", " ".join(head))  # "e.g. this" goes on
+    about = found.group(1) if found else " ".join(head)
+    raw = _load_yaml(path)
+    if isinstance(raw, dict) and "mix" in raw:
+        width = f", <= {raw['max_width_px']} px wide" if "max_width_px" in raw else ""
+        return f"mix of {len(raw['mix'])}{width}", about
+    v = load_preset(name).video
+    return f"{v.width_px}x{v.height_px} at {v.fps_hz:g} Hz", about
 
 
 def spec_to_dict(spec: SceneSpec) -> dict:
