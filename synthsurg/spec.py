@@ -36,8 +36,8 @@ def _f(default, lo=None, hi=None, doc=""):
 class VideoSpec:
     width_px: int = _f(480, 32, 4096, "one view")
     height_px: int = _f(270, 32, 4096, "one view")
-    fps_hz: float = _f(25.0, 1, 240)
-    n_frames: int = _f(200, 2, 100000)
+    fps_hz: float = _f(25.0, 1, 240, "frame rate")
+    n_frames: int = _f(200, 2, 100000, "frames per video")
     spp: int = _f(2, 1, 4096, "samples per pixel")
     stack: str = _f("horizontal", doc="horizontal | vertical")
     crf: int = _f(18, 0, 51, "x264 constant rate factor")
@@ -47,11 +47,11 @@ class VideoSpec:
 @dataclass(frozen=True)
 class RigSpec:
     hfov_deg: Range = _f((65.0, 75.0), 20, 120, "horizontal field of view of one view")
-    baseline_mm: Range = _f((4.0, 6.0), 0.5, 50)
+    baseline_mm: Range = _f((4.0, 6.0), 0.5, 50, "distance between the two views' optical centres")
     rotation_deg: float = _f(0.5, 0, 5, "max rotation between the views, per axis")
-    principal_jitter_px: float = _f(4.0, 0, 100)
-    k1: Range = _f((-0.12, -0.04), -1, 1, "radial distortion")
-    k2: Range = _f((0.0, 0.02), -1, 1)
+    principal_jitter_px: float = _f(4.0, 0, 100, "largest offset of a view's principal point from the image centre, per axis")
+    k1: Range = _f((-0.12, -0.04), -1, 1, "radial distortion, r^2 term (OpenCV k1)")
+    k2: Range = _f((0.0, 0.02), -1, 1, "radial distortion, r^4 term (OpenCV k2)")
     rectified: bool = _f(False, doc="exactly rectified rig: same intrinsics, no rotation, no distortion")
 
 
@@ -60,16 +60,16 @@ class TissueSpec:
     size_mm: float = _f(200.0, 10, 1000, "side of the tissue patch (the camera should not see its edge)")
     grid: int = _f(180, 8, 1024, "vertices per side")
     dome_mm: Range = _f((4.0, 12.0), 0, 100, "organ-like curvature over the patch")
-    bumps: int = _f(7, 0, 100)
-    bump_height_mm: Range = _f((-6.0, 8.0), -50, 50)
-    bump_radius_mm: Range = _f((6.0, 20.0), 0.5, 200)
+    bumps: int = _f(7, 0, 100, "Gaussian bumps (or dips) on the patch")
+    bump_height_mm: Range = _f((-6.0, 8.0), -50, 50, "height of a bump (below 0: a dip)")
+    bump_radius_mm: Range = _f((6.0, 20.0), 0.5, 200, "radius (Gaussian sigma) of a bump")
     folds: int = _f(0, 0, 10, "sets of parallel folds")
-    fold_amp_mm: Range = _f((0.3, 1.2), 0, 20)
-    fold_period_mm: Range = _f((10.0, 25.0), 1, 200)
+    fold_amp_mm: Range = _f((0.3, 1.2), 0, 20, "amplitude of a set of folds")
+    fold_period_mm: Range = _f((10.0, 25.0), 1, 200, "spacing of the folds in a set")
     lobes: int = _f(0, 0, 50, "rounded ridges lying over the surface (bowel loops, fat lobes): their steep flanks "
                     "and creases are depth edges, so what a box shows changes as the view moves")
     lobe_radius_mm: Range = _f((5.0, 10.0), 0.5, 100, "half width of a lobe")
-    lobe_height_mm: Range = _f((3.0, 8.0), 0, 100)
+    lobe_height_mm: Range = _f((3.0, 8.0), 0, 100, "height of a lobe")
     lobe_length_mm: Range = _f((20.0, 60.0), 0, 500, "length of a lobe's straight part (capsule-shaped ends)")
     lobe_bend_per_mm: Range = _f((-0.02, 0.02), -1, 1, "curvature of a lobe's centre line")
     texture: str = _f("procedural", doc="procedural (drawn per video) | a library texture in textures/ "
@@ -90,17 +90,17 @@ class OrgansSpec:
 
     solid: int = _f(0, 0, 4, "smooth, glossy solid organs (liver/kidney-like), half-ellipsoids with sparse large vessels")
     solid_radius_mm: Range = _f((25.0, 45.0), 2, 300, "half axes of a solid organ's footprint")
-    solid_height_mm: Range = _f((8.0, 16.0), 0.5, 100)
+    solid_height_mm: Range = _f((8.0, 16.0), 0.5, 100, "height of a solid organ")
     solid_texture: str = _f("liver", doc="library texture of the solid organs (liver, kidney, heart, ...)")
     bowel: int = _f(0, 0, 12, "bowel loops: bent tubes with haustra-like constrictions")
-    bowel_radius_mm: Range = _f((8.0, 13.0), 0.5, 50)
-    bowel_length_mm: Range = _f((50.0, 110.0), 5, 500)
+    bowel_radius_mm: Range = _f((8.0, 13.0), 0.5, 50, "tube radius of a bowel loop")
+    bowel_length_mm: Range = _f((50.0, 110.0), 5, 500, "length of a bowel loop")
     haustra_period_mm: Range = _f((7.0, 12.0), 1, 100, "spacing of the folds along a loop")
     fat: int = _f(0, 0, 12, "clusters of fat lobules (yellow, less glossy)")
     fat_lobules: int = _f(9, 1, 40, "lobules per cluster")
-    fat_radius_mm: Range = _f((3.0, 6.0), 0.5, 50)
+    fat_radius_mm: Range = _f((3.0, 6.0), 0.5, 50, "radius of a fat lobule")
     fascia: int = _f(0, 0, 6, "thin whitish sheets of fascia/peritoneum with fine vessels, draped over what lies below")
-    fascia_radius_mm: Range = _f((12.0, 25.0), 1, 200)
+    fascia_radius_mm: Range = _f((12.0, 25.0), 1, 200, "radius of a fascia sheet")
     fascia_opacity: Range = _f((0.5, 0.9), 0, 1, "a fascia sheet's opacity in its middle (per sheet); below 1 it "
                                "frays out at its rim and what it lies on shows through; 1: opaque to a hard edge")
     spread_mm: float = _f(40.0, 0, 500, "organs are placed within this distance of the patch's middle")
@@ -115,14 +115,14 @@ class OrgansSpec:
 @dataclass(frozen=True)
 class MotionSpec:
     rigid: bool = _f(False, doc="no deformation at all (cadaver)")
-    breathing_hz: Range = _f((0.2, 0.3), 0, 5)
+    breathing_hz: Range = _f((0.2, 0.3), 0, 5, "breathing rate")
     breathing_mm: Range = _f((1.5, 4.0), 0, 50, "rise and fall of the surface")
     breathing_slide_mm: Range = _f((0.5, 2.0), 0, 50, "the organ sliding sideways with the diaphragm")
-    heartbeat_hz: Range = _f((1.0, 1.5), 0, 5)
+    heartbeat_hz: Range = _f((1.0, 1.5), 0, 5, "heart rate")
     heartbeat_mm: Range = _f((0.0, 0.8), 0, 20, "systolic bulge of the surface")
     heartbeat_lateral_mm: Range = _f((0.0, 0.3), 0, 20, "systolic contraction towards the heart's centre (less "
                                      "near it), with a half as large twist")
-    push_radius_mm: float = _f(7.0, 0.5, 100)
+    push_radius_mm: float = _f(7.0, 0.5, 100, "radius (Gaussian sigma) of the dent a touching tool tip presses")
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ class ToolsSpec:
     jaw_hz: Range = _f((0.0, 0.0), 0, 20, "jawed instruments open and close their jaws this often while in view")
     gauze: float = _f(0.0, 0, 1, "share of grasper passes that carry a gauze swab, lay it over the target a while "
                       "and lift it off (event g_o)")
-    shaft_radius_mm: float = _f(2.5, 0.5, 10)
+    shaft_radius_mm: float = _f(2.5, 0.5, 10, "radius of an instrument's shaft")
     pass_s: Range = _f((2.0, 4.0), 0.2, 1000, "duration of one pass over the field")
     dwell_s: Range = _f((0.0, 0.0), 0, 1000, "tool-tissue interaction: the tip stops beside the target this long "
                         "mid-pass, swaying by a mm or two (a touching tip presses throughout)")
@@ -167,24 +167,24 @@ class BloodSpec:
 @dataclass(frozen=True)
 class CameraSpec:
     path: str = _f("robotic", doc="static | robotic | handheld")
-    distance_mm: Range = _f((50.0, 75.0), 5, 1000)
-    tilt_deg: Range = _f((0.0, 25.0), 0, 80)
+    distance_mm: Range = _f((50.0, 75.0), 5, 1000, "distance from the scope to the point it looks at")
+    tilt_deg: Range = _f((0.0, 25.0), 0, 80, "angle of the viewing direction from the tissue's normal")
     move_s: Range = _f((1.5, 3.0), 0.1, 1000, "robotic: duration of one move")
     hold_s: Range = _f((0.5, 2.0), 0, 1000, "robotic: hold between moves")
     move_mm: Range = _f((5.0, 15.0), 0, 200, "robotic: target shift per move")
     zoom_mm: Range = _f((-15.0, 15.0), -200, 200, "robotic: distance change per move")
     turn_deg: float = _f(20.0, 0, 180, "robotic: largest change of the viewing azimuth per move")
     wander_mm: float = _f(20.0, 0, 500, "robotic: the camera's target stays this close to the middle of the tissue")
-    tremor_hz: Range = _f((8.0, 12.0), 0, 60)
-    tremor_deg: float = _f(0.12, 0, 10)
+    tremor_hz: Range = _f((8.0, 12.0), 0, 60, "handheld: frequency of the hand tremor")
+    tremor_deg: float = _f(0.12, 0, 10, "handheld: peak-to-peak rotation of the hand tremor (0: none)")
     drift_mm: float = _f(3.0, 0, 100, "handheld: slow drift amplitude")
 
 
 @dataclass(frozen=True)
 class LightSpec:
     intensity: float = _f(1.2e4, 0, 1e9, "spot light at the scope tip, radiant intensity")
-    cutoff_deg: float = _f(55.0, 1, 89)
-    exposure: float = _f(1.0, 0.01, 100)
+    cutoff_deg: float = _f(55.0, 1, 89, "half angle of the spot light's cone")
+    exposure: float = _f(1.0, 0.01, 100, "gain on the rendered radiance before the camera's tone curve")
 
 
 @dataclass(frozen=True)
@@ -207,7 +207,7 @@ class OpticsSpec:
 @dataclass(frozen=True)
 class TruthSpec:
     sphere_radius_mm: float = _f(2.5, 0.1, 50, "SurgT's labelling sphere")
-    anchor_spacing_frames: int = _f(50, 1, 100000)
+    anchor_spacing_frames: int = _f(50, 1, 100000, "frames between a keypoint's anchors (where SurgT restarts a tracker)")
     occlusion_tolerance_mm: float = _f(0.05, 0, 10, "a hit this much before the point does not occlude it")
     difficult_motion_px: float = _f(12.0, 0, 1e6, "image motion per frame (rectified left) above which a human can't label")
     difficult_hidden_fraction: float = _f(0.5, 0, 1, "share of the sphere's surface patch hidden (by tools or tissue)")
@@ -228,7 +228,7 @@ class TruthSpec:
 
 @dataclass(frozen=True)
 class SceneSpec:
-    name: str = "default"
+    name: str = _f("default", doc="the preset's name (a preset file: its file name)")
     video: VideoSpec = field(default_factory=VideoSpec)
     rig: RigSpec = field(default_factory=RigSpec)
     tissue: TissueSpec = field(default_factory=TissueSpec)
