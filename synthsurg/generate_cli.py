@@ -63,6 +63,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.list_presets:
         print(list_presets())
         return 0
+    if args.executor == "local" or args.ray_address is None:  # this machine renders: its libLLVM must do
+        from synthsurg.render.mitsuba_env import check_libllvm
+
+        check_libllvm(args.variant)
     from synthsurg.pipeline import generate_from_args
 
     return generate_from_args(args)
