@@ -1,8 +1,9 @@
 """Names and paths read from data files, checked before they are joined to a path.
 
-A name (a file named in info.yaml, a case or video id or subdir in config.yaml) must be one path
-component: not empty, no `/` or `\\`, not `.` or `..`, no NUL. A path listed in manifest.json must be
-relative and lie inside the dataset root once resolved. Anything else is an InputError naming the file
+A name (a file named in info.yaml, a case or video id in config.yaml) must be one path component: not
+empty, no `/` or `\\`, not `.` or `..`, no NUL. A subset's subdir in config.yaml, and a path listed in
+manifest.json, must be relative and lie inside the data folder (the dataset root) once resolved; a subdir
+may be `.`, the data folder itself, as the reference tool reads it. Anything else is an InputError naming the file
 and the field, so that no data file can make a reader look, or a writer write, outside its folder.
 """
 
@@ -36,6 +37,13 @@ def is_within(path: Path, root: Path) -> bool:
     except ValueError:
         return False
     return True
+
+
+def is_inside(value: Any, root: Path) -> bool:
+    """`value` is a relative path (a string: no NUL or backslash) that resolves inside `root` or to `root`
+    itself, such as `.` or `sub/folder`."""
+    return (isinstance(value, str) and bool(value) and "\0" not in value and "\\" not in value
+            and not Path(value).is_absolute() and is_within(Path(root) / value, root))
 
 
 def checked_relative(value: Any, root: Path, source: Path | str, field: str) -> Path:

@@ -25,7 +25,7 @@ import yaml
 
 from synthsurg.errors import InputError
 from synthsurg.files import replacing
-from synthsurg.format.names import checked_name
+from synthsurg.format.names import checked_name, is_inside
 
 Box = tuple[float, float, float, float]  # (u, v, width, height), rectified pixels, top-left origin
 
@@ -443,9 +443,11 @@ def read_config(path: Path) -> DatasetConfig:
         dir_value = need(s, "dir", f"{name}.")
         if not isinstance(dir_value, str) or not dir_value or "\0" in dir_value:
             raise InputError(f"{path}: {name}.dir must be a folder path, got {dir_value!r:.80}")
-        subdir = checked_name(need(s, "subdir", f"{name}."), path, f"{name}.subdir",
-                              "a folder name inside the data folder")
-        base = _resolve_data_root(path, dir_value, subdir) / subdir
+        subdir = need(s, "subdir", f"{name}.")
+        root = _resolve_data_root(path, dir_value, subdir) if is_inside(subdir, ".") else None
+        if root is None or not is_inside(subdir, root):  # checked again where it resolves: links may lead out
+            raise InputError(f"{path}: {name}.subdir {subdir!r:.80} is not a folder inside the data folder")
+        base = root / subdir
         anchors = need(s, "anchors", f"{name}.")
         anchors = {} if _placeholder(anchors) else mapping(anchors, f"{name}.anchors")
         cases = need(s, "cases", f"{name}.")

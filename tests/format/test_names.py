@@ -54,9 +54,25 @@ def _config(tmp_path: Path, subdir: str = "test", case="case_1", video="1") -> P
     return p
 
 
+@pytest.mark.parametrize("bad", ["../x", "/abs", "", "..", "a/../../x", "a\\b", "a\0b", "link"])
+def test_config_subdir_outside_is_refused(tmp_path, bad):
+    (tmp_path / "link").symlink_to(tmp_path.parent)
+    p = _config(tmp_path, subdir=bad)
+    with pytest.raises(InputError) as e:
+        read_config(p)
+    assert str(e.value) == f"{p}: test.subdir {bad!r} is not a folder inside the data folder"
+
+
+@pytest.mark.parametrize("subdir, folder", [(".", ""), ("test", "test"), ("a/b", "a/b"), ("a/../test", "test"),
+                                            ("./test/", "test")])
+def test_config_subdir_inside_is_read(tmp_path, subdir, folder):
+    """The reference tool accepts any subdir; `.` (the videos straight in the data folder) stays inside."""
+    [test] = [s for s in read_config(_config(tmp_path, subdir=subdir)).subsets if s.name == "test"]
+    assert test.videos[0].path.resolve() == (tmp_path / folder / "case_1" / "1").resolve()
+
+
 @pytest.mark.parametrize("bad", BAD_NAMES)
 @pytest.mark.parametrize("field, kw, what", [
-    ("test.subdir", "subdir", "a folder name inside the data folder"),
     ("test.cases key", "case", "a case folder name"),
     ("test.cases.case_1 key", "video", "a video folder name"),
 ])
