@@ -31,6 +31,9 @@ Metrics per video, then overall (labels as in the table and the JSON):
                        end points are the queries before the last frame whose track is visible (left) on
                        it; predicted occlusion is ignored (STIR's trackers give positions only). Overall:
                        the distances of all videos pooled (STIR), not a mean.
+  stir_2d_canvas_*     the same in the STIR challenge's pixels: both end points mapped onto its 1280x1024
+                       canvas as export --format stir maps the view (scaled by min(1280 / W, 1024 / H),
+                       centred), where STIRMetrics' 4-64 px thresholds are meant.
   delta_avg_3d         (with points_right) identity-matched 3D: the fraction of scored frames with the GT
                        visible in both views whose 3D error is `<=` 2, 4, 8, 16, 32 mm (STIR's 3D
                        thresholds), averaged over thresholds; predicted occlusion ignored, like
@@ -42,7 +45,7 @@ rectified left camera frame of Q); the prediction's triangulated from the dispar
 with the rectification's Q (Z = f B / d); d <= 0 (no point in front of the rig) is a miss.
 
 Counts beside the metrics: n_queries, n_end_points_2d and n_end_points_3d (the STIR end points), and with
---json every threshold's value: jaccard_K, pts_within_K (K = 1..16), stir_2d_{nearest,identity}_delta_K
+--json every threshold's value: jaccard_K, pts_within_K (K = 1..16), stir_2d_[canvas_]{nearest,identity}_delta_K
 (K = 4..64), delta_3d_K and stir_3d_{nearest,identity}_delta_K (K = 2..32).
 """
 
@@ -63,6 +66,7 @@ from synthsurg.format.tracker import PointContext, PointTrackerFactory
 from synthsurg.format.tracks import read_tracks
 from synthsurg.format.video import stereo_frames
 from synthsurg.points import metrics as pm
+from synthsurg.points.exports.stir import Canvas
 
 QUERY_STRIDE = 5
 """Strided queries every 5 frames, as tapnet's TAP-Vid evaluation (sample_queries_strided, query_stride=5)."""
@@ -70,14 +74,17 @@ PRED_FIELDS = ("points_left", "occluded_left", "points_right")
 MODES = pm.QUERY_MODES
 
 TAPVID_KEYS = ("aj", "delta_avg", "oa")
-STIR_2D_KEYS = ("stir_2d_nearest", "stir_2d_identity")
+STIR_2D_KEYS = ("stir_2d_nearest", "stir_2d_identity", "stir_2d_canvas_nearest", "stir_2d_canvas_identity")
 KEYS_3D = ("delta_avg_3d", "stir_3d_nearest", "stir_3d_identity")
 LABELS = {"aj": "AJ", "delta_avg": "<d avg", "oa": "OA", "stir_2d_nearest": "STIR2D nn", "stir_2d_identity": "STIR2D id",
+          "stir_2d_canvas_nearest": "STIRc nn", "stir_2d_canvas_identity": "STIRc id",
           "delta_avg_3d": "d3D avg", "stir_3d_nearest": "STIR3D nn", "stir_3d_identity": "STIR3D id"}
 LEGEND_2D = (
     "AJ, <d avg, OA: TAP-Vid (identity-matched, every scored frame, left view, thresholds 1-16 px, '<', {px});\n"
     "STIR2D nn / id: STIR 2D delta_avg at the last frame (4-64 native px, '<='), nearest-neighbour end-point\n"
-    "matching (STIR's own) / each track against its own end point (identity)")
+    "matching (STIR's own) / each track against its own end point (identity); STIRc nn / id: the same on the\n"
+    "STIR challenge's 1280x1024 canvas (the view scaled by min(1280 / W, 1024 / H), as export --format stir\n"
+    "writes it and STIRMetrics scores it)")
 LEGEND_3D = (
     "d3D avg: identity-matched 3D delta_avg over every scored frame (2-32 mm, '<='); STIR3D nn / id: STIR 3D\n"
     "delta_avg at the last frame (2-32 mm, '<='), matched as in 2D")
@@ -255,6 +262,12 @@ def score_video(gt: Mapping[str, np.ndarray], pred: Mapping[str, np.ndarray], mo
     d_nn = pm.stir_end_point_distances(np.asarray(gt["points_left"], np.float64)[gt_end_ids, end],
                                        pred_pts[sel, end], "nearest") if sel.any() else np.zeros(0)
     distances["stir_2d_nearest"], distances["stir_2d_identity"] = d_nn, d_id
+    canvas = Canvas.of(*native_wh_px)  # STIR's own pixels: the view as export --format stir writes it
+    gt_end_c, pred_end_c = canvas.points(gt_pts[sel, end]), canvas.points(pred_pts[sel, end])
+    distances["stir_2d_canvas_identity"] = _dist(pred_end_c, gt_end_c)
+    distances["stir_2d_canvas_nearest"] = pm.stir_end_point_distances(
+        canvas.points(np.asarray(gt["points_left"], np.float64)[gt_end_ids, end]), pred_end_c, "nearest") \
+        if sel.any() else np.zeros(0)
     out["n_end_points_2d"] = float(sel.sum())
 
     if "points_right" in p:
@@ -282,7 +295,7 @@ def score_video(gt: Mapping[str, np.ndarray], pred: Mapping[str, np.ndarray], mo
 
 def _stir(distances: Mapping[str, np.ndarray]) -> dict[str, float]:
     out = {}
-    for key in ("stir_2d_nearest", "stir_2d_identity", "stir_3d_nearest", "stir_3d_identity"):
+    for key in STIR_2D_KEYS + ("stir_3d_nearest", "stir_3d_identity"):
         if key in distances:
             thr = pm.STIR_THRESHOLDS_2D_PX if "_2d_" in key else pm.STIR_THRESHOLDS_3D_MM
             acc = pm.stir_threshold_accuracy(distances[key], thr)

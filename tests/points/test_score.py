@@ -103,6 +103,22 @@ def test_static_prediction_by_hand_at_256_and_native():
     assert m["stir_3d_nearest"] == pytest.approx(2 / 5)
 
 
+def test_stir_canvas_scores_are_in_the_challenges_1280x1024_pixels():
+    """The toy's 96x64 view fills the canvas's width: s = 1280 / 96 = 13.33, so an end point 1 native px off
+    is 13.3 canvas px off (within 16, 32 and 64 only), and the static prediction's 19 px are 253 px."""
+    gt = toy_tracks(20)
+    pred = exact(gt, right=False)
+    pred["points_left"][:, -1, 0] += 1.0
+    m = score(gt, pred)
+    assert m["stir_2d_identity"] == 1.0 and m["stir_2d_nearest"] == 1.0  # 1 px <= 4 px
+    assert m["stir_2d_canvas_identity"] == pytest.approx(3 / 5) and m["stir_2d_canvas_nearest"] == pytest.approx(3 / 5)
+    assert m["stir_2d_canvas_identity_delta_8"] == 0.0 and m["stir_2d_canvas_identity_delta_16"] == 1.0
+    pred["points_left"][:] = pred["points_left"][:, :1]
+    m = score(gt, pred)
+    assert m["stir_2d_identity"] == pytest.approx(2 / 5) and m["stir_2d_canvas_identity"] == 0.0
+    assert m["stir_2d_canvas_nearest"] == 0.0  # the next track's end is 12 native px (160 canvas px) away
+
+
 def test_256_rescaling_is_native_scoring_of_rescaled_tracks():
     rng = np.random.default_rng(1)
     gt = toy_tracks(12, occluded={2: range(5, 8)})
