@@ -199,7 +199,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from synthsurg.points.export import export
 
-    names = export(_config_path(args.path), args.format, args.out, args.resize)
+    names = export(_config_path(args.path), args.format, args.out, args.resize, args.subset,
+                   warn=lambda line: print(f"warning: {line}", file=sys.stderr))
     videos = "1 video" if len(names) == 1 else f"{len(names)} videos"
     print(f"{args.out}: {videos} with their point tracks, {args.format} format")
     return 0
@@ -271,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     ex.add_argument("--out", type=Path, required=True,
                     help="new file (tapvid: the pickle) or folder (kubric, tapvid3d, stir) to write")
     ex.add_argument("--resize", type=int, metavar="S", help="tapvid, kubric: frames resized to S x S (e.g. 256)")
+    ex.add_argument("--subset", choices=("validation", "test"),
+                    help="default: every subset with is_to_evaluate, as points scores; videos are named CASE_VIDEO")
     ex.set_defaults(func=cmd_export)
 
     from synthsurg.generate_cli import add_generate_parser

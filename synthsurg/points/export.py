@@ -11,7 +11,7 @@ of synthsurg.points.exports.{tapvid, kubric, tapvid3d, stir}.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,7 @@ from synthsurg.format.surgt import read_calibration, read_config, read_info
 from synthsurg.format.tracks import read_tracks
 from synthsurg.format.video import stereo_frames
 from synthsurg.points.exports import ExportVideo
-from synthsurg.points.exports.kubric import write_kubric
+from synthsurg.points.exports.kubric import cotracker_shortfall, write_kubric
 from synthsurg.points.exports.stir import write_stir
 from synthsurg.points.exports.tapvid import write_tapvid
 from synthsurg.points.exports.tapvid3d import write_tapvid3d
@@ -57,14 +57,19 @@ def _frames(video_path: Path, stack: str, width: int, height: int, rect: Rectifi
         raise InputError(f"{video_path}: {n} frames decoded, tracks.npz has {n_frames}")
 
 
-def load_videos(dataset: Path) -> list[ExportVideo]:
-    """Every video of the dataset (folder or its config.yaml), its tracks read and checked; frames are
-    decoded later, when a writer iterates them. A video without tracks.npz is refused."""
+def load_videos(dataset: Path, subset: str | None = None) -> list[ExportVideo]:
+    """The videos of the dataset (folder or its config.yaml) that `points` scores: those of `subset`, or
+    of every subset with is_to_evaluate; named `<case>_<video>` (points' `CASE/VIDEO`). Their tracks are
+    read and checked; frames are decoded later, when a writer iterates them. A video without tracks.npz is
+    refused."""
     dataset = Path(dataset)
     config = read_config(dataset / "config.yaml" if dataset.is_dir() else dataset)
+    subsets = [s for s in config.subsets if (s.name == subset if subset else s.is_to_evaluate)]
+    if subset and not subsets:
+        raise InputError(f"{config.path}: no subset {subset!r}")
     videos: list[ExportVideo] = []
-    for subset in config.subsets:
-        for v in subset.videos:
+    for s in subsets:
+        for v in s.videos:
             if not (v.path / "tracks.npz").is_file():
                 raise InputError(f"{v.path}: no tracks.npz; export needs point tracks (make the dataset with "
                                  f"`generate --tracks N`)")
@@ -80,20 +85,23 @@ def load_videos(dataset: Path) -> list[ExportVideo]:
             def frames(video_path=video_path, info=info, rect=rect, n_frames=n_frames):
                 return _frames(video_path, info.video_stack, info.width_px, info.height_px, rect, n_frames)
 
-            videos.append(ExportVideo(f"{subset.name}_{v.case}_{v.video}", info.width_px, info.height_px,
+            videos.append(ExportVideo(f"{v.case}_{v.video}", info.width_px, info.height_px,
                                       _fps(video_path), rect.rect.p1, rect.rect.p2, tracks, frames))
     names = [v.name for v in videos]
     if len(set(names)) != len(names):
         twice = next(n for n in names if names.count(n) > 1)
-        raise InputError(f"{config.path}: two videos would both be exported as {twice!r}")
+        raise InputError(f"{config.path}: two videos would both be exported as {twice!r} (a video id in more than "
+                         f"one subset: choose one with --subset)")
     if not videos:
         raise InputError(f"{config.path}: no videos to export")
     return videos
 
 
-def export(dataset: Path, fmt: str, out: Path, resize: int | None = None) -> list[str]:
-    """Write the dataset's videos in format `fmt` at `out` (a file for tapvid, a folder otherwise), which
-    must not exist; it appears complete or not at all. Returns the names of the videos written."""
+def export(dataset: Path, fmt: str, out: Path, resize: int | None = None, subset: str | None = None,
+           warn: Callable[[str], None] | None = None) -> list[str]:
+    """Write the dataset's videos (load_videos) in format `fmt` at `out` (a file for tapvid, a folder
+    otherwise), which must not exist; it appears complete or not at all. Returns the names of the videos
+    written. kubric: `warn` gets a line per video that CoTracker's loader would fail on at its defaults."""
     if fmt not in FORMATS:
         raise InputError(f"unknown format {fmt!r}; known: {', '.join(FORMATS)}")
     if resize is not None and fmt not in RESIZABLE:
@@ -104,7 +112,10 @@ def export(dataset: Path, fmt: str, out: Path, resize: int | None = None) -> lis
     out = Path(out)
     if out.exists() or out.is_symlink():
         raise InputError(f"{out}: already exists; export writes a new {'file' if fmt == 'tapvid' else 'folder'}")
-    videos = load_videos(dataset)
+    videos = load_videos(dataset, subset)
+    if fmt == "kubric" and warn is not None:
+        for line in filter(None, map(cotracker_shortfall, videos)):
+            warn(line)
     if fmt == "tapvid":
         out.parent.mkdir(parents=True, exist_ok=True)
         with replacing(out) as tmp:

@@ -17,8 +17,8 @@ import yaml
 from synthsurg.cli import main
 
 W, H, T, N = 160, 128, 24, 64  # the `generated` fixture's videos
-NAMES = ["test_case_1_1", "test_case_1_2", "test_case_2_1"]
-FOLDERS = {"test_case_1_1": "case_1/1", "test_case_1_2": "case_1/2", "test_case_2_1": "case_2/1"}
+NAMES = ["case_1_1", "case_1_2", "case_2_1"]  # points' CASE/VIDEO
+FOLDERS = {"case_1_1": "case_1/1", "case_1_2": "case_1/2", "case_2_1": "case_2/1"}
 
 
 # --- independent references: tracks.npz, calibration.yaml, the raw video ---------------------------------
@@ -265,3 +265,55 @@ def test_bad_arguments_are_refused(exported, generated, tmp_path, capsys):
     assert "--resize" in capsys.readouterr().err and not (tmp_path / "s").exists()
     assert run_export(str(generated), "--format", "kubric", "--out", str(exported["kubric"])) == 2
     assert "already exists" in capsys.readouterr().err
+
+
+# --- what CoTracker's Kubric loader would do, and which videos are exported -------------------------------
+
+
+def test_kubric_warns_with_the_numbers_when_cotracker_would_fail(tmp_path, capsys):
+    from tests.points.toy_tracks import write_toy_points
+
+    # 30 frames of 4 tracks, 2 of them occluded on frames 12-17: clip starts 0-5, counting frames s and s + 12
+    toy = write_toy_points(tmp_path / "ds", n=30, occluded={0: range(12, 18), 1: range(12, 18)})
+    assert run_export(str(toy), "--format", "kubric", "--out", str(tmp_path / "k")) == 0
+    assert capsys.readouterr().err == (
+        "warning: case_1_1: 6 of 6 clip starts give fewer than CoTracker's traj_per_sample 768 tracks visible on the "
+        "clip's frames 0 and 12 (as few as 6): its Kubric loader replaces those samples with zeros (generate more "
+        "--tracks, or train with a smaller traj_per_sample)\n")
+    assert (tmp_path / "k" / "case_1_1" / "case_1_1.npy").is_file()  # written all the same
+    short = write_toy_points(tmp_path / "short", n=20)
+    assert run_export(str(short), "--format", "kubric", "--out", str(tmp_path / "k2")) == 0
+    assert capsys.readouterr().err == (
+        "warning: case_1_1: 20 frames, fewer than CoTracker's sequence_len 24: its Kubric loader fails on every "
+        "sample (generate more --frames, or train with a shorter sequence_len)\n")
+
+
+def test_cotracker_shortfall_counts_by_hand():
+    from synthsurg.points.exports import ExportVideo
+    from synthsurg.points.exports.kubric import cotracker_shortfall
+
+    occ = np.zeros((10, 28), bool)  # 10 tracks, 28 frames: starts 0-3, each clip counts frames s and s + 12
+    occ[:6, 15] = True  # start 3 sees 10 + 4 = 14 tracks, the others 20
+    video = ExportVideo("v", 8, 8, 25.0, np.eye(3, 4), np.eye(3, 4), {"points_left": np.zeros((10, 28, 2)),
+                                                                      "occluded_left": occ}, iter)
+    assert cotracker_shortfall(video, traj_per_sample=20).startswith("v: 1 of 4 clip starts give fewer than "
+                                                                     "CoTracker's traj_per_sample 20")
+    assert "(as few as 14)" in cotracker_shortfall(video, traj_per_sample=20)
+    assert cotracker_shortfall(video, traj_per_sample=14) is None
+    assert cotracker_shortfall(video, seq_len=28, traj_per_sample=20) is None  # one start, frames 0 and 14
+    assert cotracker_shortfall(video, seq_len=29).startswith("v: 28 frames, fewer than CoTracker's sequence_len 29")
+
+
+def test_export_takes_the_evaluated_subsets_as_points_does(tmp_path, capsys):
+    from tests.points.toy_tracks import write_toy_points
+
+    toy = write_toy_points(tmp_path / "ds", n=24)
+    assert run_export(str(toy), "--format", "tapvid3d", "--out", str(tmp_path / "a")) == 0
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["case_1_1.npz"]  # points' case_1/1
+    config = yaml.safe_load((toy / "config.yaml").read_text())
+    config["test"]["is_to_evaluate"] = False
+    (toy / "config.yaml").write_text(yaml.safe_dump(config))
+    assert run_export(str(toy), "--format", "tapvid3d", "--out", str(tmp_path / "b")) == 2
+    assert "no videos to export" in capsys.readouterr().err and not (tmp_path / "b").exists()
+    assert run_export(str(toy), "--format", "tapvid3d", "--out", str(tmp_path / "b"), "--subset", "test") == 0
+    assert sorted(p.name for p in (tmp_path / "b").iterdir()) == ["case_1_1.npz"]

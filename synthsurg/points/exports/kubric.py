@@ -31,6 +31,36 @@ import numpy as np
 from synthsurg.points.exports import RASTER_OFFSET_PX, ExportVideo
 
 
+COTRACKER_SEQUENCE_LEN = 24
+COTRACKER_TRAJ_PER_SAMPLE = 768
+"""KubricMovifDataset's defaults (sequence_len, traj_per_sample)."""
+
+
+def cotracker_shortfall(video: ExportVideo, seq_len: int = COTRACKER_SEQUENCE_LEN,
+                        traj_per_sample: int = COTRACKER_TRAJ_PER_SAMPLE) -> str | None:
+    """Why CoTracker's loader would fail on this video at its defaults, with the numbers; None if it does not.
+
+    The loader (getitem_helper) asserts seq_len <= frames, draws a clip start with
+    np.random.choice(frames - seq_len) (0 where they are equal), and samples traj_per_sample tracks among
+    those visible on the clip's frame 0 plus those visible on its frame seq_len // 2 (one list, a track
+    visible on both counted twice); with fewer, the sample is marked failed and replaced by zeros. The
+    counts here are before its 384x512 crop, which only lowers them where the frames are larger."""
+    t = video.n_frames
+    if t < seq_len:
+        return (f"{video.name}: {t} frames, fewer than CoTracker's sequence_len {seq_len}: its Kubric loader "
+                f"fails on every sample (generate more --frames, or train with a shorter sequence_len)")
+    visible = (~video.tracks["occluded_left"].astype(bool)).sum(axis=0)
+    starts = np.arange(max(1, t - seq_len))
+    counts = visible[starts] + visible[starts + seq_len // 2]
+    short = int((counts < traj_per_sample).sum())
+    if not short:
+        return None
+    return (f"{video.name}: {short} of {len(starts)} clip starts give fewer than CoTracker's traj_per_sample "
+            f"{traj_per_sample} tracks visible on the clip's frames 0 and {seq_len // 2} (as few as {counts.min()}): "
+            f"its Kubric loader replaces those samples with zeros (generate more --tracks, or train with a smaller "
+            f"traj_per_sample)")
+
+
 def frame_name(index: int, n_frames: int) -> str:
     return f"{index:0{max(3, len(str(n_frames - 1)))}d}.png"
 
