@@ -27,7 +27,7 @@ RASTER_OFFSET_PX = 0.5
 class ExportVideo:
     """One video of the dataset, as the writers need it.
 
-    name: a unique file/folder name for the video (`<subset>_<case>_<video>`).
+    name: a unique file/folder name for the video (`<case>_<video>`, points' `CASE/VIDEO`).
     frames(): a fresh iterator of (left, right) BGR uint8 (H, W, 3) frames, rectified (the frames
         tracks.npz's points live in), in order; it checks the frame count against the tracks.
     tracks: tracks.npz's arrays (synthsurg.format.tracks.read_tracks).
