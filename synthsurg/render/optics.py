@@ -13,6 +13,7 @@ import numpy as np
 from synthsurg.spec import OpticsSpec
 from synthsurg.format.video import stack_stereo
 from synthsurg.world.rig import IdealView
+from synthsurg.world.smoke import smoke_density
 
 
 def distort(ideal: np.ndarray, view: IdealView) -> np.ndarray:
@@ -27,19 +28,6 @@ def vignette_gain(width_px: int, height_px: int, strength: float) -> np.ndarray:
     jj, ii = np.meshgrid(np.linspace(-1, 1, width_px), np.linspace(-1, 1, height_px))
     r2 = (jj ** 2 + ii ** 2) / 2  # 0 at the centre, 1 at the corners
     return (1 - strength * r2 ** 1.5).astype(np.float32)[..., None]
-
-
-def smoke_density(x: np.ndarray, y: np.ndarray, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:
-    """Haze density in [0, 1] at image positions given as fractions of the width and height: the share of
-    light a haze of smooth drifting blobs (their sum the optical depth) scatters, 1 - exp(-depth)."""
-    out = np.zeros(np.broadcast(x, y).shape, np.float32)
-    for _ in range(6):
-        cx, cy, vx, vy = seed_rng.uniform(0, 1, 2).tolist() + seed_rng.uniform(-0.08, 0.08, 2).tolist()
-        rad = seed_rng.uniform(0.15, 0.4)
-        bx = (cx + vx * t_s) % 1.4 - 0.2
-        by = (cy + vy * t_s) % 1.4 - 0.2
-        out += np.exp(-(x - bx) ** 2 / (2 * rad ** 2)) * np.exp(-(y - by) ** 2 / (2 * rad ** 2))  # separable
-    return (1 - np.exp(-out)).astype(np.float32)
 
 
 def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.Generator) -> np.ndarray:

@@ -13,13 +13,13 @@ from synthsurg.format.gt_exact import KeypointFrame
 from synthsurg.format.rectify import Rectification
 from synthsurg.format.rules import anchors, subsequence_lengths
 from synthsurg.format.tracks import tracks_arrays
-from synthsurg.render.optics import smoke_density
 from synthsurg.rng import child_rng
 from synthsurg.truth.dense import SurfaceHits, cast, rectified_rays_camera
 from synthsurg.truth.events import frame_types
 from synthsurg.truth.keypoints import MaterialPoint, positions
 from synthsurg.truth.labels import FirstHits, choose_keypoints, label_frame, mark_difficult, short_gaps
 from synthsurg.truth.tracks import CANDIDATES, SAMPLE_EVERY_FRAMES, TrackPoints, sample_track_points, track_frame
+from synthsurg.world.smoke import smoke_density
 from synthsurg.world.timeline import FrameState, World
 
 

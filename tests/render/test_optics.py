@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from synthsurg.render.optics import apply_effects, interlace, next_exposure, smoke_density, smoke_layer, vignette_gain
+from synthsurg.render.optics import apply_effects, interlace, next_exposure, smoke_layer, vignette_gain
+from synthsurg.world.smoke import smoke_density
 from synthsurg.spec import OpticsSpec
 
 
