@@ -10,6 +10,7 @@ leaves. Outside its pass a tool is parked far below the tissue, where no camera 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
@@ -95,50 +96,59 @@ def _jaw(length_mm: float, width_mm: float, thick_mm: float, curve_mm: float, si
     return jaw
 
 
-def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
-    """An instrument's mesh in its local frame, by kind: a Cadiere grasper (long, broad jaws), a Maryland
-    dissector (curved, slender jaws), a hook cautery (an L-shaped wire out of an insulated shaft), a
-    suction-irrigation cannula (a steel tube), a clip applier (short jaws holding a titanium clip) or an
-    ultrasound probe (a rounded block)."""
+def _probe_mesh(r: float) -> ToolMesh:
+    """An ultrasound probe: a rounded block with the transducer face at the tip."""
     import trimesh
 
-    r = shaft_radius_mm
-    if kind == "probe":  # a rounded block with the transducer face at the tip
-        shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
-        shaft.apply_translation([0, 0, SHAFT_MM / 2 + 6])
-        block = trimesh.creation.box(extents=[3.2 * r, 5.5 * r, 8.0])
-        block.apply_translation([0, 0, 4.0])
-        v, f, part = _merge([shaft, block], [SHAFT, PROBE])
-        return ToolMesh(kind, v, f, part)
-    if kind == "suction":  # a steel cannula with a bevelled tip, as wide as the shaft
-        tube = trimesh.creation.cylinder(radius=0.8 * r, height=40.0, sections=24)
-        tube.apply_translation([0, 0, 20.0])
-        shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
-        shaft.apply_translation([0, 0, SHAFT_MM / 2 + 40.0])
-        v, f, part = _merge([tube, shaft], [JAW, SHAFT])
-        v = v.copy()
-        tip = v[:, 2] < 1e-6
-        v[tip, 2] = 0.5 * r * (1 + v[tip, 0] / (0.8 * r))  # the bevel
-        return ToolMesh(kind, v, f, part)
-    if kind == "hook":  # an L-shaped steel wire out of a slimmer insulated shaft
-        wire = trimesh.creation.cylinder(radius=0.35, height=9.0, sections=12)
-        wire.apply_translation([0, 0, 4.5 + 0.35])
-        foot = trimesh.creation.cylinder(radius=0.35, height=3.5, sections=12)
-        foot.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
-        foot.apply_translation([1.75 - 0.35, 0, 0.35])
-        shaft = trimesh.creation.cylinder(radius=0.7 * r, height=SHAFT_MM, sections=24)
-        shaft.apply_translation([0, 0, SHAFT_MM / 2 + 9.0])
-        v, f, part = _merge([wire, foot, shaft], [JAW, JAW, SHAFT])
-        return ToolMesh(kind, v, f, part)
-    if kind == SUTURE:
-        return suture_mesh()
-    if kind == GAUZE:
-        return gauze_mesh()
-    if kind not in JAW_MM:
-        raise ValueError(f"unknown instrument kind {kind!r}")
+    shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
+    shaft.apply_translation([0, 0, SHAFT_MM / 2 + 6])
+    block = trimesh.creation.box(extents=[3.2 * r, 5.5 * r, 8.0])
+    block.apply_translation([0, 0, 4.0])
+    v, f, part = _merge([shaft, block], [SHAFT, PROBE])
+    return ToolMesh("probe", v, f, part)
+
+
+def _suction_mesh(r: float) -> ToolMesh:
+    """A suction-irrigation cannula: a steel tube with a bevelled tip, as wide as the shaft."""
+    import trimesh
+
+    tube = trimesh.creation.cylinder(radius=0.8 * r, height=40.0, sections=24)
+    tube.apply_translation([0, 0, 20.0])
+    shaft = trimesh.creation.cylinder(radius=r, height=SHAFT_MM, sections=24)
+    shaft.apply_translation([0, 0, SHAFT_MM / 2 + 40.0])
+    v, f, part = _merge([tube, shaft], [JAW, SHAFT])
+    v = v.copy()
+    tip = v[:, 2] < 1e-6
+    v[tip, 2] = 0.5 * r * (1 + v[tip, 0] / (0.8 * r))  # the bevel
+    return ToolMesh("suction", v, f, part)
+
+
+def _hook_mesh(r: float) -> ToolMesh:
+    """A hook cautery: an L-shaped steel wire out of a slimmer insulated shaft."""
+    import trimesh
+
+    wire = trimesh.creation.cylinder(radius=0.35, height=9.0, sections=12)
+    wire.apply_translation([0, 0, 4.5 + 0.35])
+    foot = trimesh.creation.cylinder(radius=0.35, height=3.5, sections=12)
+    foot.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    foot.apply_translation([1.75 - 0.35, 0, 0.35])
+    shaft = trimesh.creation.cylinder(radius=0.7 * r, height=SHAFT_MM, sections=24)
+    shaft.apply_translation([0, 0, SHAFT_MM / 2 + 9.0])
+    v, f, part = _merge([wire, foot, shaft], [JAW, JAW, SHAFT])
+    return ToolMesh("hook", v, f, part)
+
+
+JAW_SHAPE = {"grasper": (1.3, 0.55, 0.0), "maryland": (0.8, 0.45, 0.5), "clip_applier": (1.1, 0.5, 0.0),
+             "needle_driver": (0.9, 0.5, 0.0)}
+"""A jawed instrument's jaw width, thickness and sideways curve at the tip, in shaft radii."""
+
+
+def _jawed_mesh(kind: str, r: float) -> ToolMesh:
+    """Two jaws (JAW_MM long, JAW_SHAPE) on a clevis and the shaft; a clip applier holds a titanium clip."""
+    import trimesh
+
     length = JAW_MM[kind]
-    width, thick, curve = {"grasper": (1.3 * r, 0.55 * r, 0.0), "maryland": (0.8 * r, 0.45 * r, 0.5 * r),
-                           "clip_applier": (1.1 * r, 0.5 * r, 0.0), "needle_driver": (0.9 * r, 0.5 * r, 0.0)}[kind]
+    width, thick, curve = (k * r for k in JAW_SHAPE[kind])
     meshes = [_jaw(length, width, thick, curve, side) for side in (1, -1)]
     kinds, jaw_side = [JAW, JAW], [1, -1]
     clevis = trimesh.creation.cylinder(radius=0.85 * r, height=CLEVIS_MM, sections=24)
@@ -157,6 +167,16 @@ def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
     v, f, part = _merge(meshes, kinds)
     jaw = np.concatenate([np.full(len(m.vertices), s) for m, s in zip(meshes, jaw_side)])
     return ToolMesh(kind, v, f, part, jaw)
+
+
+def tool_mesh(kind: str, shaft_radius_mm: float) -> ToolMesh:
+    """An instrument's mesh in its local frame, by kind (MESH_BUILDERS): a Cadiere grasper (long, broad jaws),
+    a Maryland dissector (curved, slender jaws), a hook cautery, a suction-irrigation cannula, a clip applier
+    (short jaws holding a titanium clip), a needle driver, an ultrasound probe; or a suture or gauze occluder."""
+    build = MESH_BUILDERS.get(kind)
+    if build is None:
+        raise ValueError(f"unknown instrument kind {kind!r}")
+    return build(shaft_radius_mm)
 
 
 def _tube_faces(rings: int, sectors: int, first: int = 0) -> np.ndarray:
@@ -212,6 +232,14 @@ def gauze_mesh() -> ToolMesh:
     rest = np.stack([(u.ravel() - 0.5) * GAUZE_MM, (v.ravel() - 0.5) * GAUZE_MM, np.zeros(u.size)], 1)
     return ToolMesh(GAUZE, rest, grid_faces(GAUZE_GRID), np.full(len(rest), THREAD), None,
                     np.column_stack([u.ravel(), v.ravel()]))
+
+
+MESH_BUILDERS: dict[str, Callable[[float], ToolMesh]] = {
+    "probe": _probe_mesh, "suction": _suction_mesh, "hook": _hook_mesh,
+    **{kind: functools.partial(_jawed_mesh, kind) for kind in JAW_MM},
+    SUTURE: lambda r: suture_mesh(), GAUZE: lambda r: gauze_mesh(),
+}
+"""tool_mesh's builder per kind, each called with the shaft radius (mm)."""
 
 
 def hang_mm(pinch_mm: np.ndarray, surface_z) -> float:
