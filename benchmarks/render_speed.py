@@ -14,8 +14,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from synthsurg.stages import render_video
+from synthsurg.outputs import VideoOutputs
 from synthsurg.spec import load_preset
+from synthsurg.stages import render_video
 
 
 def pure_mitsuba_s(spec, seed: int, variant: str) -> float:
@@ -42,7 +43,7 @@ def pipeline_s(spec, seed: int, variant: str) -> float:
     """Whole pipeline, first frame (kernel compilation, scene build) excluded like above."""
     times = []
     with tempfile.TemporaryDirectory() as tmp:
-        render_video(spec, seed, 0, Path(tmp) / "1", "case_1_1", 1, variant,
+        render_video(spec, seed, 0, Path(tmp) / "1", "case_1_1", VideoOutputs(variant=variant),
                      on_frames=lambda n: times.append(time.perf_counter()))
     return times[-1] - times[0], len(times) - 1
 

@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from synthsurg.outputs import VideoOutputs
 from synthsurg.spec import load_preset
 from synthsurg.stages import render_video
 
@@ -22,7 +23,7 @@ def timed(spec, n_tracks: int, variant: str) -> tuple[float, float, int]:
     stamps = []
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        render_video(spec, 0, 0, Path(tmp) / "1", "case_1_1", 1, variant, n_tracks=n_tracks,
+        render_video(spec, 0, 0, Path(tmp) / "1", "case_1_1", VideoOutputs(variant=variant, n_tracks=n_tracks),
                      on_frames=lambda n: stamps.append(time.perf_counter()))
         whole = time.perf_counter() - t0
     return whole, stamps[-1] - stamps[0], len(stamps) - 1

@@ -34,6 +34,7 @@ from synthsurg.files import atomic_write_text, sha256_of, stale_partials
 from synthsurg.format.gt_exact import read_exact
 from synthsurg.format.rules import anchors, eao_window, subsequence_lengths
 from synthsurg.format.surgt import config_to_yaml, dump_yaml, read_gt, read_info
+from synthsurg.outputs import VideoOutputs
 from synthsurg.spec import Plan, SceneSpec, load_plan, parse_override, spec_to_dict
 from synthsurg.world.timeline import build_world
 
@@ -198,6 +199,7 @@ def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: 
     all_jobs = jobs(n, per_case)
     specs = {j.case: plan.spec_for_case(seed, j.case_index) for j in all_jobs}
     used = {case: spec_to_dict(s) for case, s in specs.items()}
+    outputs = VideoOutputs(n_keypoints, variant, n_tracks, with_dense)
     run = {"seed": seed, "n": n, "keypoints": n_keypoints, "videos_per_case": per_case, "preset": plan.name,
            "tracks": n_tracks, "dense": with_dense, "specs": used}
     if out.exists() and not out.is_dir():
@@ -211,7 +213,7 @@ def generate(plan: Plan | SceneSpec, out: Path, n: int, seed: int, n_keypoints: 
             (out / "manifest.json").unlink(missing_ok=True)
             where = os.path.abspath(out)
             tasks = [VideoTask(f"{j.case}/{j.video}", f"{j.case}_{j.video}", os.path.join(where, SUBSET, j.case, j.video),
-                               specs[j.case], seed, j.index, n_keypoints, variant, n_tracks, with_dense) for j in todo]
+                               specs[j.case], seed, j.index, outputs) for j in todo]
             try:
                 executor.start(variant)
                 executor.check_output(out)

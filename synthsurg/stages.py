@@ -21,6 +21,7 @@ from synthsurg.files import atomic_folder
 from synthsurg.format import dense as dense_format
 from synthsurg.format.rectify import Rectification, stereo_rectify
 from synthsurg.format.surgt import VideoInfo
+from synthsurg.outputs import VideoOutputs
 from synthsurg.rng import child_rng
 from synthsurg.spec import SceneSpec
 from synthsurg.truth import dense
@@ -59,10 +60,11 @@ def scored_frames_needed(spec: SceneSpec) -> int:
     return math.ceil(spec.truth.min_scored_fraction * (spec.video.n_frames - 1))
 
 
-def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: str, n_keypoints: int, variant: str,
-                 on_frames: Callable[[int], None] = lambda n: None, n_tracks: int = 0, with_dense: bool = False) -> None:
-    """Render video `index` of the dataset into the folder `final`, atomically. on_frames(n): n frames done
-    (negative when a redraw starts the video again)."""
+def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: str, outputs: VideoOutputs,
+                 on_frames: Callable[[int], None] = lambda n: None) -> None:
+    """Render video `index` of the dataset into the folder `final`, atomically, with what `outputs` asks
+    for. on_frames(n): n frames done (negative when a redraw starts the video again)."""
+    n_keypoints, variant, n_tracks, with_dense = outputs.n_keypoints, outputs.variant, outputs.n_tracks, outputs.with_dense
     from synthsurg.render.optics import Endoscope
     from synthsurg.render.renderer import MitsubaRenderer
 

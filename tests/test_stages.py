@@ -8,8 +8,11 @@ import pytest
 from synthsurg.errors import InputError
 from synthsurg.format.rules import anchors, subsequence_lengths
 from synthsurg.format.surgt import read_gt
+from synthsurg.outputs import VideoOutputs
 from synthsurg.stages import _frames, draw, labels_only, render_video
 from tests.conftest import tiny_spec
+
+LLVM = VideoOutputs(variant="llvm_ad_rgb")  # one keypoint, no tracks, no dense fields
 
 
 def smoky(smoke: float, n_frames: int = 12, difficult_smoke: float = 0.3):
@@ -26,7 +29,7 @@ def test_every_smoky_video_has_an_anchor_followed_by_half_the_video(tmp_path):
     redraws = 0
     for i in range(10):
         calls: list[int] = []
-        render_video(spec, 0, i, tmp_path / str(i), f"case_1_{i}", 1, "llvm_ad_rgb", on_frames=calls.append)
+        render_video(spec, 0, i, tmp_path / str(i), f"case_1_{i}", LLVM, on_frames=calls.append)
         redraws += sum(c < 0 for c in calls)
         assert sum(calls) == 12  # a redraw takes back the frames it had counted
         assert sum(c < 0 for c in calls) <= 1  # only the first draw is rendered before its labels are known
@@ -39,7 +42,7 @@ def test_every_smoky_video_has_an_anchor_followed_by_half_the_video(tmp_path):
 def test_a_video_that_cannot_be_scored_fails_with_one_line(tmp_path):
     calls: list[int] = []
     with pytest.raises(InputError, match=r"video case_1_1: no keypoint with an anchor and 3 clear frames after it in 16 draws"):
-        render_video(smoky(1.0, n_frames=6, difficult_smoke=0.0), 0, 0, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb",
+        render_video(smoky(1.0, n_frames=6, difficult_smoke=0.0), 0, 0, tmp_path / "v", "case_1_1", LLVM,
                      on_frames=calls.append)
     assert calls == [1] * 6 + [-6]  # the first draw is rendered; the 15 redraws fail on their labels alone
     assert not list(tmp_path.iterdir())  # nothing left behind, not even a partial folder
@@ -116,7 +119,7 @@ def test_of_several_candidates_the_video_keeps_the_one_clear_in_most_frames(tmp_
     assert labelled[0].longest_subsequence() >= 5 <= labelled[best].longest_subsequence()  # both can be scored
     assert best != 0, clear  # so one candidate would have kept the first
     calls: list[int] = []
-    render_video(spec, 0, 1, tmp_path / "v", "case_1_1", 1, "llvm_ad_rgb", on_frames=calls.append)
+    render_video(spec, 0, 1, tmp_path / "v", "case_1_1", LLVM, on_frames=calls.append)
     assert written_point(tmp_path / "v") == (points[best].face, pytest.approx(points[best].bary))
     assert calls == [1] * 24
 
@@ -129,6 +132,6 @@ def test_a_reserve_keypoint_replaces_an_unscorable_one_without_a_second_render(t
     lengths = [kp.longest_subsequence() for kp in labelled]
     assert lengths[0] < 12 <= lengths[1], lengths
     calls: list[int] = []
-    render_video(spec, 0, 12, tmp_path / "v", "case_1_13", 1, "llvm_ad_rgb", on_frames=calls.append)
+    render_video(spec, 0, 12, tmp_path / "v", "case_1_13", LLVM, on_frames=calls.append)
     assert written_point(tmp_path / "v") == (points[1].face, pytest.approx(points[1].bary))
     assert calls == [1] * 24  # no redraw

@@ -19,6 +19,7 @@ from typing import Callable
 
 from synthsurg.errors import InputError
 from synthsurg.executors.lock import LOCK_NAME
+from synthsurg.outputs import VideoOutputs
 from synthsurg.spec import SceneSpec
 
 PROBE_PREFIX = ".synthsurg.probe."  # shared-folder probes (ray_executor.RayExecutor.check_output)
@@ -39,10 +40,7 @@ class VideoTask:
     spec: SceneSpec
     seed: int
     index: int
-    n_keypoints: int
-    variant: str
-    n_tracks: int = 0
-    with_dense: bool = False
+    outputs: VideoOutputs
 
     @property
     def n_frames(self) -> int:
@@ -51,8 +49,8 @@ class VideoTask:
     def render(self, on_frames: Callable[[int], None] = lambda n: None) -> None:
         from synthsurg import stages
 
-        stages.render_video(self.spec, self.seed, self.index, Path(self.folder), self.video_id, self.n_keypoints,
-                            self.variant, on_frames=on_frames, n_tracks=self.n_tracks, with_dense=self.with_dense)
+        stages.render_video(self.spec, self.seed, self.index, Path(self.folder), self.video_id, self.outputs,
+                            on_frames=on_frames)
 
 
 def one_line(e: BaseException) -> str:

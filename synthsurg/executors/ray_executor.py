@@ -70,7 +70,7 @@ def render_task(task: VideoTask, threads: int) -> dict:
     final = Path(task.folder)
     rendered = False
     if not final.is_dir():
-        _limit_threads(_assigned_cpus(threads), task.variant)
+        _limit_threads(_assigned_cpus(threads), task.outputs.variant)
         try:
             task.render()
             rendered = True
@@ -253,7 +253,7 @@ class RayExecutor(Executor):
     def run(self, tasks: list[VideoTask], progress: Progress) -> None:
         ray = self.ray
         remote = ray.remote(**self.remote_options)(render_task)
-        refs = {remote.remote(replace(t, variant=self.variant), self.cpus): t for t in tasks}
+        refs = {remote.remote(replace(t, outputs=replace(t.outputs, variant=self.variant)), self.cpus): t for t in tasks}
         progress.current = f"{len(refs)} tasks on {len(self.nodes)} node{'s' * (len(self.nodes) != 1)}"
         progress.frames(0)
         pending = list(refs)

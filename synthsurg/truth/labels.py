@@ -134,34 +134,68 @@ def texel_values(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return image[i, j]
 
 
-def choose_keypoints(state: FrameState, faces: np.ndarray, uv: np.ndarray, textures: Sequence[np.ndarray],
-                     face_part: np.ndarray | None, rect: Rectification,
-                     width_px: int, height_px: int, spec: TruthSpec, first_hits: FirstHits, n: int,
-                     rng: np.random.Generator, n_candidates: int = 300, near_mm: np.ndarray | None = None,
-                     near_radius_mm: float = 8.0, central: bool = True,
+@dataclasses.dataclass(frozen=True, eq=False)
+class TissueSurface:
+    """What keypoints lie on: the tissue's faces and texture coordinates, and each part's texture
+    (textures[face_part[f]] is face f's; face_part None: one texture)."""
+
+    faces: np.ndarray
+    uv: np.ndarray
+    textures: Sequence[np.ndarray]
+    face_part: np.ndarray | None = None
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LabelContext:
+    """What labelling a frame needs besides the frame: the rectified rig, the truth's rules and the ray casts."""
+
+    rect: Rectification
+    width_px: int
+    height_px: int
+    spec: TruthSpec
+    first_hits: FirstHits
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class KeypointSearch:
+    """How many keypoints choose_keypoints returns and where it looks: n, then up to `extra` more (the next
+    best); among n_candidates drawn near the middle of the view (anywhere in it if not central), within
+    near_radius_mm of near_mm if given (where the instruments are aimed) when there is enough tissue there."""
+
+    n: int
+    extra: int = 0
+    n_candidates: int = 300
+    near_mm: np.ndarray | None = None
+    near_radius_mm: float = 8.0
+    central: bool = True
+
+
+def choose_keypoints(state: FrameState, surface: TissueSurface, ctx: LabelContext, search: KeypointSearch,
+                     rng: np.random.Generator,
                      more_difficulty: Callable[[list[KeypointFrame], list[MaterialPoint]], list[KeypointFrame]]
-                     = lambda labels, points: labels, extra: int = 0,
-                     ) -> list[MaterialPoint]:
-    """n material points on visible, well-textured tissue (of any part: textures[face_part[f]] is face f's
-    texture; face_part None: one texture) near the middle of the first frame (anywhere in it if not
-    central), and within near_radius_mm of near_mm if given (where the instruments are aimed) when there is
-    enough tissue there for n; then up to `extra` more, the next best (the first n do not depend on it).
-    Each is clearly visible in frame 0 (after more_difficulty, e.g. smoke), so it has an anchor there."""
+                     = lambda labels, points: labels) -> list[MaterialPoint]:
+    """search.n material points on visible, well-textured tissue, then up to search.extra more (the first n do
+    not depend on it). Each is clearly visible in frame 0 (after more_difficulty, e.g. smoke), so it has an
+    anchor there."""
     from synthsurg.truth.keypoints import pick_keypoints
+
+    faces, uv, textures, face_part = surface.faces, surface.uv, surface.textures, surface.face_part
+    rect, width_px, height_px, spec, first_hits = ctx.rect, ctx.width_px, ctx.height_px, ctx.spec, ctx.first_hits
+    n, extra, near_mm = search.n, search.extra, search.near_mm
 
     x_face = state.tissue_mm[faces].mean(axis=1)
     _, uv_l, _, front = to_rectified(x_face, state.world_from_left, rect)
     # near where the camera looks, which is where the instruments work (or anywhere in the view)
-    half_w, half_h = (0.2, 0.25) if central else (0.5, 0.5)
+    half_w, half_h = (0.2, 0.25) if search.central else (0.5, 0.5)
     in_view = front & (np.abs(uv_l[:, 0] - width_px / 2) < half_w * width_px) & \
         (np.abs(uv_l[:, 1] - height_px / 2) < half_h * height_px)
     pool = np.flatnonzero(in_view)
     if near_mm is not None:
-        close = np.flatnonzero(in_view & (np.linalg.norm(x_face[:, :2] - near_mm[:2], axis=1) < near_radius_mm))
+        close = np.flatnonzero(in_view & (np.linalg.norm(x_face[:, :2] - near_mm[:2], axis=1) < search.near_radius_mm))
         pool = close if len(close) >= 4 * n else pool
     if len(pool) == 0:
         return []
-    picked = rng.choice(pool, size=min(n_candidates, len(pool)), replace=False)
+    picked = rng.choice(pool, size=min(search.n_candidates, len(pool)), replace=False)
     bary = rng.dirichlet([2.0, 2.0, 2.0], size=len(picked))
     cands = [MaterialPoint(int(f), tuple(map(float, b))) for f, b in zip(picked, bary)]
     labels = more_difficulty(label_frame(state, cands, faces, rect, width_px, height_px, spec, first_hits, None), cands)

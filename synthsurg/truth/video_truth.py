@@ -17,7 +17,8 @@ from synthsurg.rng import child_rng
 from synthsurg.truth.dense import SurfaceHits, cast, rectified_rays_camera
 from synthsurg.truth.events import frame_types
 from synthsurg.truth.keypoints import MaterialPoint, positions
-from synthsurg.truth.labels import FirstHits, choose_keypoints, label_frame, mark_difficult, short_gaps
+from synthsurg.truth.labels import FirstHits, KeypointSearch, LabelContext, TissueSurface, choose_keypoints, label_frame, \
+    mark_difficult, short_gaps
 from synthsurg.truth.tracks import CANDIDATES, SAMPLE_EVERY_FRAMES, TrackPoints, sample_track_points, track_frame
 from synthsurg.world.smoke import smoke_density
 from synthsurg.world.timeline import FrameState, World
@@ -57,13 +58,14 @@ def pick_points(world: World, state: FrameState, rect: Rectification, first_hits
     rig = world.rig
     keys = ("keypoints",) if attempt == 0 else ("keypoints", attempt)
 
+    surface = TissueSurface(world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
+                            world.tissue.face_part() if len(world.tissue.parts) > 1 else None)
+    ctx = LabelContext(rect, rig.width_px, rig.height_px, world.spec.truth, first_hits)
+    search = KeypointSearch(n, extra=n * (world.spec.truth.draw_candidates - 1 + RESERVE),
+                            near_mm=world.target_mm if world.passes and not anywhere else None, central=not anywhere)
+
     def draw(more_difficulty):
-        return choose_keypoints(state, world.tissue.faces, world.tissue.uv, [m.albedo for m in world.maps],
-                                world.tissue.face_part() if len(world.tissue.parts) > 1 else None, rect, rig.width_px,
-                                rig.height_px, world.spec.truth, first_hits, n, child_rng(seed, "video", video, *keys),
-                                near_mm=world.target_mm if world.passes and not anywhere else None, central=not anywhere,
-                                more_difficulty=more_difficulty,
-                                extra=n * (world.spec.truth.draw_candidates - 1 + RESERVE))
+        return choose_keypoints(state, surface, ctx, search, child_rng(seed, "video", video, *keys), more_difficulty)
 
     points = draw(lambda labels, cands: image_difficulty(labels, cands, world, state.t_s, smoke))
     return points if len(points) >= n else draw(lambda labels, cands: labels)

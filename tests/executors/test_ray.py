@@ -26,6 +26,7 @@ from synthsurg.errors import InputError  # noqa: E402
 from synthsurg.executors import VideoTask  # noqa: E402
 from synthsurg.executors.lock import LOCK_NAME  # noqa: E402
 from synthsurg.executors.ray_executor import PROBE_PREFIX, RayExecutor, render_task  # noqa: E402
+from synthsurg.outputs import VideoOutputs  # noqa: E402
 from synthsurg.format.surgt import dump_yaml  # noqa: E402
 from synthsurg.pipeline import VideosFailed, generate  # noqa: E402
 from synthsurg.spec import spec_to_dict  # noqa: E402
@@ -167,7 +168,8 @@ def test_retry_of_a_finished_video_returns_at_once(tmp_path):
     """A retried task whose first attempt finished the video (its result lost) does not render it again."""
     folder = tmp_path / "test/case_1/1"
     folder.mkdir(parents=True)
-    task = VideoTask("case_1/1", "case_1_1", str(folder), small_spec(FRAMES), SEED, 0, 1, "llvm_ad_rgb")
+    task = VideoTask("case_1/1", "case_1_1", str(folder), small_spec(FRAMES), SEED, 0,
+                     VideoOutputs(variant="llvm_ad_rgb"))
     t = time.perf_counter()
     result = render_task(task, 1)
     assert result["rendered"] is False and result["frames"] == FRAMES and time.perf_counter() - t < 0.5

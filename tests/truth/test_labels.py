@@ -72,7 +72,7 @@ def test_keypoints_come_from_the_middle_of_the_view_unless_anywhere():
     from synthsurg.format.rectify import stereo_rectify
     from synthsurg.spec import TruthSpec
     from synthsurg.truth.keypoints import to_rectified
-    from synthsurg.truth.labels import choose_keypoints
+    from synthsurg.truth.labels import KeypointSearch, LabelContext, TissueSurface, choose_keypoints
     from synthsurg.world.timeline import build_world
     from tests.conftest import tiny_spec
 
@@ -81,13 +81,14 @@ def test_keypoints_come_from_the_middle_of_the_view_unless_anywhere():
     rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
     w, h = rig.width_px, rig.height_px
     part = world.tissue.face_part() if len(world.tissue.parts) > 1 else None
+    no_hits = lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1))  # noqa: E731  (nothing in front)
 
     def offsets(central):  # the chosen faces' centres in the left view, as fractions of the view from its middle
         out = []
         for k in range(12):
-            p = choose_keypoints(state, faces, world.tissue.uv, [m.albedo for m in world.maps], part, rect, w, h,
-                                 TruthSpec(), lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1)), 1,
-                                 np.random.default_rng(k), central=central)[0]
+            p = choose_keypoints(state, TissueSurface(faces, world.tissue.uv, [m.albedo for m in world.maps], part),
+                                 LabelContext(rect, w, h, TruthSpec(), no_hits), KeypointSearch(1, central=central),
+                                 np.random.default_rng(k))[0]
             _, uv, _, _ = to_rectified(state.tissue_mm[faces[p.face]].mean(axis=0, keepdims=True),
                                        state.world_from_left, rect)
             out.append(np.abs(uv[0] - [w / 2, h / 2]) / [w, h])
@@ -106,7 +107,7 @@ def test_extra_keypoints_come_after_the_ones_drawn_without_them():
     from synthsurg.format.rectify import stereo_rectify
     from synthsurg.spec import TruthSpec
     from synthsurg.truth.keypoints import positions
-    from synthsurg.truth.labels import choose_keypoints
+    from synthsurg.truth.labels import KeypointSearch, LabelContext, TissueSurface, choose_keypoints
     from synthsurg.world.timeline import build_world
     from tests.conftest import tiny_spec
 
@@ -114,12 +115,12 @@ def test_extra_keypoints_come_after_the_ones_drawn_without_them():
     rig, state, faces = world.rig, world.state(0), world.tissue.faces
     rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
     part = world.tissue.face_part() if len(world.tissue.parts) > 1 else None
+    no_hits = lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1))  # noqa: E731  (nothing in front)
 
     def pick(n, extra):
-        return choose_keypoints(state, faces, world.tissue.uv, [m.albedo for m in world.maps], part, rect,
-                                rig.width_px, rig.height_px, TruthSpec(),
-                                lambda o, d: (np.full(len(o), np.inf), np.full(len(o), -1)), n,
-                                np.random.default_rng(3), extra=extra)
+        return choose_keypoints(state, TissueSurface(faces, world.tissue.uv, [m.albedo for m in world.maps], part),
+                                LabelContext(rect, rig.width_px, rig.height_px, TruthSpec(), no_hits),
+                                KeypointSearch(n, extra=extra), np.random.default_rng(3))
 
     for n in (1, 2):
         more = pick(n, 3)
