@@ -39,11 +39,15 @@ def is_within(path: Path, root: Path) -> bool:
     return True
 
 
+def is_relative(value: Any) -> bool:
+    """`value` is written as a relative path: a non-empty string, no NUL or backslash, not absolute."""
+    return isinstance(value, str) and bool(value) and "\0" not in value and "\\" not in value \
+        and not Path(value).is_absolute()
+
+
 def is_inside(value: Any, root: Path) -> bool:
-    """`value` is a relative path (a string: no NUL or backslash) that resolves inside `root` or to `root`
-    itself, such as `.` or `sub/folder`."""
-    return (isinstance(value, str) and bool(value) and "\0" not in value and "\\" not in value
-            and not Path(value).is_absolute() and is_within(Path(root) / value, root))
+    """`value` is a relative path that resolves inside `root` or to `root` itself, such as `.` or `sub/folder`."""
+    return is_relative(value) and is_within(Path(root) / value, root)
 
 
 def checked_relative(value: Any, root: Path, source: Path | str, field: str) -> Path:

@@ -25,7 +25,7 @@ import yaml
 
 from synthsurg.errors import InputError
 from synthsurg.files import replacing
-from synthsurg.format.names import checked_name, is_inside
+from synthsurg.format.names import checked_name, is_inside, is_relative
 
 Box = tuple[float, float, float, float]  # (u, v, width, height), rectified pixels, top-left origin
 
@@ -444,7 +444,7 @@ def read_config(path: Path) -> DatasetConfig:
         if not isinstance(dir_value, str) or not dir_value or "\0" in dir_value:
             raise InputError(f"{path}: {name}.dir must be a folder path, got {dir_value!r:.80}")
         subdir = need(s, "subdir", f"{name}.")
-        root = _resolve_data_root(path, dir_value, subdir) if is_inside(subdir, ".") else None
+        root = _resolve_data_root(path, dir_value, subdir) if is_relative(subdir) else None
         if root is None or not is_inside(subdir, root):  # checked again where it resolves: links may lead out
             raise InputError(f"{path}: {name}.subdir {subdir!r:.80} is not a folder inside the data folder")
         base = root / subdir

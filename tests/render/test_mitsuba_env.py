@@ -1,5 +1,6 @@
 """A libLLVM too old for drjit is refused before any rendering, with one line naming the fix."""
 
+import ctypes
 import glob
 import os
 import shutil
@@ -17,7 +18,7 @@ FIX = "apt-get install libllvm19, or point DRJIT_LIBLLVM_PATH at a libLLVM 19 or
 
 def _no_llvm_library(tmp_path: Path, name: str) -> str:
     """A real shared library without LLVMGetVersion (libz), under an LLVM-like name."""
-    import zlib  # noqa: F401  (its libz is loaded, so the loader knows where it lies)
+    ctypes.CDLL("libz.so.1")  # loaded, so /proc/self/maps names its file
 
     libz = next(line.split()[-1] for line in Path("/proc/self/maps").read_text().splitlines()
                 if "libz.so" in line)
