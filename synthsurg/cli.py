@@ -199,15 +199,19 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from synthsurg.points.export import export
 
-    names = export(_config_path(args.path), args.format, args.out, args.resize)
+    names = export(_config_path(args.path), args.format, args.out, args.resize, args.subset,
+                   warn=lambda line: print(f"warning: {line}", file=sys.stderr))
     videos = "1 video" if len(names) == 1 else f"{len(names)} videos"
     print(f"{args.out}: {videos} with their point tracks, {args.format} format")
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    from synthsurg import __version__
+
     parser = argparse.ArgumentParser(prog="synthsurg", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"synthsurg {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     ev = sub.add_parser("evaluate", help="score a tracker on a SurgT-format dataset")
     ev.add_argument("path", type=Path, help="dataset folder or its config.yaml")
@@ -268,12 +272,17 @@ def main(argv: list[str] | None = None) -> int:
     ex.add_argument("--out", type=Path, required=True,
                     help="new file (tapvid: the pickle) or folder (kubric, tapvid3d, stir) to write")
     ex.add_argument("--resize", type=int, metavar="S", help="tapvid, kubric: frames resized to S x S (e.g. 256)")
+    ex.add_argument("--subset", choices=("validation", "test"),
+                    help="default: every subset with is_to_evaluate, as points scores; videos are named CASE_VIDEO")
     ex.set_defaults(func=cmd_export)
 
     from synthsurg.generate_cli import add_generate_parser
     add_generate_parser(sub)
 
     args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
     try:
         return args.func(args)
     except InputError as e:
