@@ -23,12 +23,32 @@ def _config_path(path: Path) -> Path:
     return path
 
 
+def default_jobs() -> int:
+    """The cores this process may run on."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _jobs(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number, got {value!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be at least 1, got {n}")
+    return n
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    import functools
+
     from tqdm import tqdm
 
     from synthsurg.format.surgt import read_config
     from synthsurg.surgt.protocol import load_video
-    from synthsurg.surgt.report import evaluate_subset, event_breakdown, read_events, table, to_json, unscorable
+    from synthsurg.surgt.report import evaluate_subset, event_breakdown, event_line, read_events, table, to_json, \
+        unscorable
     from synthsurg.trackers import get_tracker
 
     config = read_config(_config_path(args.path))
@@ -40,10 +60,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     breakdown: dict = {}
     for subset in subsets:
         # every video's files are read once before the progress bar starts, so that bad input is one line
-        total = sum(len(load_video(v.path).gt[0]) for v in subset.videos)
-        with tqdm(total=total, desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
+        frames = {(v.case, v.video): len(load_video(v.path).gt[0]) for v in subset.videos}
+        with tqdm(total=sum(frames.values()), desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
                   disable=args.quiet) as bar:
-            result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
+            if args.jobs > 1 and len(subset.videos) > 1:  # each process makes its own tracker (lambdas do not pickle)
+                result = evaluate_subset(config, subset, functools.partial(get_tracker, args.tracker), jobs=args.jobs,
+                                         on_video=lambda v: bar.update(frames[(v.case, v.video)]))
+            else:
+                result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
         results.append(result)
         print(table(result))
         for line in unscorable(result):
@@ -52,13 +76,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             breakdown[subset.name] = event_breakdown(result, read_events(subset, Path(args.events) if args.events else None))
             print(f"by event type (frames inside the events of {args.events or 'events_K.json'}):")
             for t, d in breakdown[subset.name].items():
-                rob = "-" if d["rob_2d"] is None else f"{d['rob_2d']:.3f}"
-                acc = "-" if d["acc_2d"] is None else f"{d['acc_2d']:.3f}"
-                print(f"  {t:<4} Rob 2D {rob:>6}  Acc 2D {acc:>6}  ({d['n_frames_rob']} frames)")
+                print(event_line(t, d))
         for e in result.tracker_errors:
             print(f"error: {e}", file=sys.stderr)
     if args.json:
-        out = to_json(results)
+        out = to_json(results, factory.name, str(config.path.parent))
         for name, d in breakdown.items():
             out[name]["events"] = d
         atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
@@ -217,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--events", nargs="?", const="", metavar="ANNOTATIONS",
                     help="also break the scores down by event type: events_K.json beside the GT, or the annotations "
                          "folder of the SurgT event annotations (<Subset>/case_C_V_events.json)")
+    ev.add_argument("--jobs", type=_jobs, default=default_jobs(), metavar="N",
+                    help="score N videos at a time, in N processes (default: this machine's cores); the scores are "
+                         "the same for any N")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 

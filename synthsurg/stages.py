@@ -138,6 +138,29 @@ def labels_only(world: World, renderer, truth: VideoTruth) -> list[KeypointTruth
     return truth.finish()[0]
 
 
+def drawn_labels(spec: SceneSpec, seed: int, index: int, n_keypoints: int = 1, variant: str = "auto"
+                 ) -> list[KeypointTruth]:
+    """The keypoints video `index` keeps and their truth, as render_video finds them, from the ray casts
+    alone (no image rendered): for what a dataset's labels will be (its events, its statistics)."""
+    from synthsurg.render.renderer import MitsubaRenderer
+
+    world = build_world(spec, seed, index)
+    rig = world.rig
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    views = (ideal_view(rig.k_left, rig.d_left, rig.width_px, rig.height_px),
+             ideal_view(rig.k_right, rig.d_right, rig.width_px, rig.height_px))
+    renderer = MitsubaRenderer(world, views, 1, variant)
+    for attempt in range(MAX_DRAWS):
+        points, smoke = draw(world, renderer, rect, n_keypoints, seed, index, attempt)
+        if len(points) < n_keypoints:
+            raise InputError(f"video {index}: found {len(points)} of {n_keypoints} keypoints on visible tissue in "
+                             f"frame 0 (preset {spec.name})")
+        keypoints = keep(spec, labels_only(world, renderer, VideoTruth(world, rect, points, smoke, None)), n_keypoints)
+        if scorable(keypoints, scored_frames_needed(spec)):
+            return keypoints
+    raise InputError(f"video {index}: no scorable draw in {MAX_DRAWS} (preset {spec.name})")
+
+
 def _frames(world: World, renderer, rect: Rectification, truth: VideoTruth, endoscope, folder: Path,
             with_dense: bool, on_frames: Callable[[int], None]) -> tuple[list[KeypointTruth], dict | None]:
     """Simulate, label and render every frame into the sinks; the finished truth."""

@@ -88,9 +88,27 @@ def test_scores_by_event_type(tmp_path):
                      "--quiet"]) == 0
         ev = json.loads(out.read_text())["test"]["events"]
         # hidden frames: the holding oracle predicts on all 7, each an excess frame, none a success; no IoU there
-        assert ev["i_o"] == {"rob_2d": 0.0, "acc_2d": None, "n_frames_rob": 7, "n_frames_acc": 0}
-        assert ev["d"] == {"rob_2d": 1.0, "acc_2d": 1.0, "n_frames_rob": 10, "n_frames_acc": 10}
+        assert ev["i_o"] == {"rob_2d": 0.0, "acc_2d": None, "n_frames_rob": 7, "n_frames_acc": 0,
+                             "n_frames_difficult": 0}
+        assert ev["d"] == {"rob_2d": 1.0, "acc_2d": 1.0, "n_frames_rob": 10, "n_frames_acc": 10,
+                           "n_frames_difficult": 0}
         assert ev["s"]["n_frames_rob"] == 0
+
+
+def test_an_event_type_whose_frames_are_all_difficult_says_so(tmp_path, capsys):
+    """Smoke over frames 10-14, all difficult: no scored frame, and the breakdown names the 5 difficult ones
+    rather than a bare "-"; a type with no event says it has none."""
+    gt = moving_gt(30, difficult=range(10, 15))
+    root = write_dataset(tmp_path / "ds", {("case_1", "1"): ([gt], [[0]])}, width_px=96)
+    events = {"events": [{"type": "s", "start_frame": 10, "end_frame": 14}]}
+    (root / "test/case_1/1/events_0.json").write_text(json.dumps(events))
+    out = tmp_path / "s.json"
+    assert main(["evaluate", str(root), "--tracker", "oracle", "--events", "--json", str(out), "--quiet"]) == 0
+    ev = json.loads(out.read_text())["test"]["events"]
+    assert ev["s"] == {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 5}
+    printed = capsys.readouterr().out
+    assert "s    all 5 frames difficult: outside the protocol's scores" in printed
+    assert "f    no frames inside these events" in printed
 
 
 def test_a_copied_dataset_reads_its_own_files(tiny_dataset, tmp_path):

@@ -8,7 +8,7 @@ decoded and rectified once; the per-anchor records, and so every score, are the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -121,6 +121,13 @@ class AnchorRun:
         self.iou_frames: list[int] = []  # the frame of each iou_list entry
         self.counted_frames: list[int] = []  # frames in the robustness denominator (visible or excess)
         self.success_frames: list[int] = []  # frames counted as 2D robust
+        self.difficult_frames: list[int] = []  # visible but difficult frames after the init frame (not scored)
+        self.init_frame: int | None = None
+        self.fail_2d_frame: int | None = None  # the frame of the n-th miss in a row, 2D and 3D
+        self.fail_3d_frame: int | None = None
+        self.frame_iou: dict[int, float | None] = {}  # per scored frame: the IoU the protocol computed (None: no box)
+        self.frame_err_3d: dict[int, float | None] = {}  # per scored frame: the 3D error in mm (None: none)
+        self.boxes: dict[int, tuple[Box | None, Box | None]] = {}  # per frame: the tracker's (left, right) boxes
         self.err_2d: list = []
         self.err_3d: list = []
         self.rob_frames_2d = 0
@@ -145,12 +152,15 @@ class AnchorRun:
         if not self.started:
             if clear(g, self.info.width_px, self.info.height_px):
                 self.started = True
+                self.init_frame = fc
                 self.subsequence = []
                 ctx = AnchorContext(self.gt, fc, self.keypoint, str(self.info.name_video))
                 self.tracker.start(self.factory, images, g.box_left, g.box_right, ctx, fc)
             return
         if g.difficult or not g.visible:
             self._add_score(None, fc)
+            if g.visible:
+                self.difficult_frames.append(fc)
         else:
             self.n_visible_not_difficult += 1
             self.counted_frames.append(fc)
@@ -160,6 +170,7 @@ class AnchorRun:
         if self.both_failed:
             return
         p_l, p_r = self.tracker.update(images, fc, self.factory.name)
+        self.boxes[fc] = (p_l, p_r)
         if g.difficult:
             return
         if not g.visible:
@@ -174,9 +185,11 @@ class AnchorRun:
             self.iou_frames = self.iou_frames[:-self.cfg.n_misses_allowed]
             self.err_2d = self.err_2d[:-self.cfg.n_misses_allowed]
             self.fail_2d = True
+            self.fail_2d_frame = fc
         if fail_3d:
             self.err_3d = self.err_3d[:-self.cfg.n_misses_allowed]
             self.fail_3d = True
+            self.fail_3d_frame = fc
 
     def _add_score(self, score: m.Score, fc: int) -> None:
         if fc <= self.terminator:
@@ -190,6 +203,7 @@ class AnchorRun:
             if not self.fail_3d:
                 e3 = m.error_3d_mm(self.q, g.box_left, p_l, g.box_right, p_r)
                 self.err_3d.append(e3)
+                self.frame_err_3d[fc] = None if isinstance(e3, str) else e3
                 if e3 != m.NON_POSITIVE_DISPARITY and e3 <= self.cfg.err_3d_threshold_mm:
                     self.rob_frames_3d += 1
                     self.miss_3d = 0
@@ -199,6 +213,7 @@ class AnchorRun:
                 i_l, i_r = m.iou(g.box_left, p_l), m.iou(g.box_right, p_r)
                 score = float(np.mean([i_l, i_r]))
                 self.iou_list.append(score)
+                self.frame_iou[fc] = score
                 self.iou_frames.append(fc)
                 if i_l > self.cfg.iou_threshold and i_r > self.cfg.iou_threshold:
                     self.rob_frames_2d += 1
@@ -209,6 +224,10 @@ class AnchorRun:
         else:
             self.iou_list.append(m.NO_PREDICTION)
             self.iou_frames.append(fc)
+            if not self.fail_2d:
+                self.frame_iou[fc] = None
+            if not self.fail_3d:
+                self.frame_err_3d[fc] = None
             self.err_2d.append(m.NO_PREDICTION)
             self.err_3d.append(m.NO_PREDICTION)
             self.miss_2d += 1
@@ -218,7 +237,9 @@ class AnchorRun:
 
     def records(self) -> FrameRecords:
         return FrameRecords({f: v for f, v in zip(self.iou_frames, self.iou_list) if not isinstance(v, str)},
-                            frozenset(self.counted_frames), frozenset(self.success_frames))
+                            frozenset(self.counted_frames), frozenset(self.success_frames),
+                            frozenset(self.difficult_frames), self.anchor, self.init_frame, self.fail_2d_frame,
+                            self.fail_3d_frame, self.frame_iou, self.frame_err_3d, self.boxes)
 
     def stats(self) -> m.Stats:
         return m.anchor_stats(self.iou_list, self.err_2d, self.err_3d, self.rob_frames_2d, self.rob_frames_3d,
@@ -227,11 +248,20 @@ class AnchorRun:
 
 @dataclass(frozen=True)
 class FrameRecords:
-    """Which frames of one anchor counted how (for scores broken down by event type)."""
+    """Which frames of one anchor counted how (for scores broken down by event type), and what the tracker
+    did in each (for reports and overlays)."""
 
     ious: dict[int, float]  # frame -> IoU, for the frames in the accuracy
     counted: frozenset[int]  # frames in the robustness denominator
     success: frozenset[int]  # frames counted as 2D robust
+    difficult: frozenset[int] = frozenset()  # visible frames left out as difficult
+    anchor: int = 0
+    init_frame: int | None = None  # the first clear frame from the anchor on (None: never initialised)
+    fail_2d_frame: int | None = None
+    fail_3d_frame: int | None = None
+    frame_iou: dict[int, float | None] = field(default_factory=dict)  # every frame scored in 2D (None: no box)
+    frame_err_3d: dict[int, float | None] = field(default_factory=dict)  # every frame scored in 3D (None: none)
+    boxes: dict[int, tuple] = field(default_factory=dict)  # frame -> the tracker's (left, right) box or None
 
 
 @dataclass(frozen=True)

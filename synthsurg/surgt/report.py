@@ -12,7 +12,7 @@ from synthsurg.surgt import metrics as m
 from synthsurg.format.events import EVENT_TYPES
 from synthsurg.format.events import read_events as read_events_file
 from synthsurg.format.surgt import DatasetConfig, Subset
-from synthsurg.surgt.protocol import VideoResult, evaluate_video
+from synthsurg.surgt.protocol import FrameRecords, VideoResult, evaluate_video
 from synthsurg.format.tracker import TrackerFactory
 
 
@@ -34,6 +34,8 @@ class SubsetResult:
     scores: Scores
     cases: dict[str, CaseResult]
     videos: tuple[VideoResult, ...]
+    n_min: int = 0  # the EAO window
+    n_max: int = 0
 
     @property
     def tracker_errors(self) -> list[str]:
@@ -57,14 +59,48 @@ def summarise(subset: Subset, videos: list[VideoResult]) -> SubsetResult:
             {v.video: Scores(v.stats, m.eao_score(_curves([v]), subset.n_min, subset.n_max)) for v in vids},
         )
     total = Scores(m.merge_stats(case_stats), m.eao_score(_curves(videos), subset.n_min, subset.n_max))
-    return SubsetResult(subset.name, total, cases, tuple(videos))
+    return SubsetResult(subset.name, total, cases, tuple(videos), subset.n_min, subset.n_max)
 
 
-def evaluate_subset(config: DatasetConfig, subset: Subset, factory: TrackerFactory,
-                    on_frame: Callable[[], None] | None = None) -> SubsetResult:
-    videos = [evaluate_video(v, factory, config.results, config.is_to_rectify, on_frame=on_frame)
-              for v in subset.videos]
+def evaluate_subset(config: DatasetConfig, subset: Subset, factory: TrackerFactory | Callable[[], TrackerFactory],
+                    on_frame: Callable[[], None] | None = None, jobs: int = 1,
+                    on_video: Callable[[VideoResult], None] | None = None) -> SubsetResult:
+    """Score every video of a subset. jobs > 1: the videos in that many processes, each making its tracker with
+    `factory` (then a picklable callable returning the factory, since trackers are made from lambdas); every
+    score is the same as in one process, since each video is scored on its own. on_frame: after each frame
+    (one process only); on_video: after each video, in the order they finish."""
+    if jobs <= 1 or len(subset.videos) <= 1:
+        made = factory if isinstance(factory, TrackerFactory) else factory()
+        videos = []
+        for v in subset.videos:
+            videos.append(evaluate_video(v, made, config.results, config.is_to_rectify, on_frame=on_frame))
+            if on_video:
+                on_video(videos[-1])
+        return summarise(subset, videos)
+    if isinstance(factory, TrackerFactory):
+        raise ValueError("evaluate_subset: jobs > 1 needs a picklable callable that makes the tracker factory")
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=min(jobs, len(subset.videos)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(_evaluate_one, v, factory, config.results, config.is_to_rectify): i
+                   for i, v in enumerate(subset.videos)}
+        videos: list = [None] * len(futures)
+        try:
+            for fut in as_completed(futures):
+                videos[futures[fut]] = fut.result()
+                if on_video:
+                    on_video(videos[futures[fut]])
+        except BaseException:
+            pool.shutdown(cancel_futures=True)
+            raise
     return summarise(subset, videos)
+
+
+def _evaluate_one(entry, make_factory: Callable[[], TrackerFactory], cfg, is_to_rectify: bool) -> VideoResult:
+    """One video in a worker process."""
+    return evaluate_video(entry, make_factory(), cfg, is_to_rectify)
 
 
 def unscorable(result: SubsetResult) -> list[str]:
@@ -106,22 +142,61 @@ def table(result: SubsetResult) -> str:
     return "\n".join(rows)
 
 
+SCHEMA_VERSION = 2
+"""The layout of `evaluate --json` (docs/report.md); 2 added the per-anchor records and the EAO curve."""
+
+
+def _num(x):
+    return None if x is None or not math.isfinite(x) or x >= 1e18 else x
+
+
+def _stats_json(st: m.Stats) -> dict:
+    return {"rob_2d": _num(st.rob_2d), "acc_2d": _num(st.acc), "err_2d": _num(st.err_2d),
+            "err_2d_std": _num(st.err_2d_std), "rob_3d": _num(st.rob_3d), "err_3d": _num(st.err_3d),
+            "err_3d_std": _num(st.err_3d_std), "n_frames_2d": st.n_f_2d, "n_frames_rob": st.n_f_rob,
+            "n_frames_3d": st.n_f_3d}
+
+
 def _scores_json(s: Scores) -> dict:
-    def num(x):
-        return None if x is None or not math.isfinite(x) or x >= 1e18 else x
-    st = s.stats
-    return {"rob_2d": num(st.rob_2d), "acc_2d": num(st.acc), "err_2d": num(st.err_2d),
-            "err_2d_std": num(st.err_2d_std), "rob_3d": num(st.rob_3d), "err_3d": num(st.err_3d),
-            "err_3d_std": num(st.err_3d_std), "eao": num(s.eao),
-            "n_frames_2d": st.n_f_2d, "n_frames_rob": st.n_f_rob, "n_frames_3d": st.n_f_3d}
+    return {**_stats_json(s.stats), "eao": _num(s.eao)}
 
 
-def to_json(results: list[SubsetResult]) -> dict:
-    """{subset: {rob_2d, acc_2d, ..., eao, cases: {case: {..., videos: {video: {...}}}}}}; NaN -> null."""
-    out = {}
+def _box_json(b) -> list[float] | None:
+    return None if b is None else [float(x) for x in b]
+
+
+def anchor_json(rec: FrameRecords, st: m.Stats) -> dict:
+    """One anchor: its scores, and per frame from the one after the init frame to the last the tracker saw,
+    the IoU and the 3D error the protocol computed (null: not scored there) and the tracker's boxes."""
+    first = None if rec.init_frame is None else rec.init_frame + 1
+    last = max(rec.boxes, default=(first or 1) - 1)
+    frames = range(first, last + 1) if first is not None else range(0)
+    return {"anchor": rec.anchor, "init_frame": rec.init_frame, "first_frame": first,
+            "fail_2d_frame": rec.fail_2d_frame, "fail_3d_frame": rec.fail_3d_frame, **_stats_json(st),
+            "iou": [rec.frame_iou.get(f) for f in frames],
+            "err_3d_mm": [rec.frame_err_3d.get(f) for f in frames],
+            "box_left": [_box_json(rec.boxes.get(f, (None, None))[0]) for f in frames],
+            "box_right": [_box_json(rec.boxes.get(f, (None, None))[1]) for f in frames]}
+
+
+def _video_json(v: VideoResult, s: Scores) -> dict:
+    return {**_scores_json(s), "keypoints": [
+        {"keypoint": k.keypoint, "anchors": [anchor_json(r, st) for r, st in zip(k.records, k.anchor_stats)]}
+        for k in v.keypoints]}
+
+
+def to_json(results: list[SubsetResult], tracker: str = "", dataset: str = "") -> dict:
+    """{schema_version, tracker, dataset, SUBSET: {rob_2d, acc_2d, ..., eao, n_min, n_max, eao_curve,
+    cases: {case: {..., videos: {video: {..., keypoints: [{keypoint, anchors: [...]}]}}}}}}; NaN -> null.
+    The layout is docs/report.md's."""
+    out: dict = {"schema_version": SCHEMA_VERSION, "tracker": tracker, "dataset": dataset}
     for r in results:
         d = _scores_json(r.scores)
-        d["cases"] = {case: {**_scores_json(c.scores), "videos": {v: _scores_json(s) for v, s in c.videos.items()}}
+        d["n_min"], d["n_max"] = r.n_min, r.n_max
+        d["eao_curve"] = [_num(x) for x in m.eao_curve(_curves(r.videos))]
+        by_video = {(v.case, v.video): v for v in r.videos}
+        d["cases"] = {case: {**_scores_json(c.scores),
+                             "videos": {v: _video_json(by_video[(case, v)], s) for v, s in c.videos.items()}}
                       for case, c in r.cases.items()}
         d["tracker_errors"] = r.tracker_errors
         out[r.name] = d
@@ -135,7 +210,7 @@ def event_breakdown(result: SubsetResult, events: EventMap) -> dict[str, dict]:
     """Scores restricted to the frames inside events of each type (SurgT event annotation layout):
     rob_2d = robust frames / frames in the robustness denominator, acc_2d = mean IoU of the frames in
     the accuracy, both over every anchor of the keypoint the events belong to."""
-    totals = {t: [0, 0, 0.0, 0] for t in EVENT_TYPES}  # success, counted, iou sum, iou count
+    totals = {t: [0, 0, 0.0, 0, 0] for t in EVENT_TYPES}  # success, counted, iou sum, iou count, difficult
     for v in result.videos:
         for (case, video, k), spans in events.items():
             if (case, video) != (v.case, v.video) or k >= len(v.keypoints):
@@ -143,14 +218,29 @@ def event_breakdown(result: SubsetResult, events: EventMap) -> dict[str, dict]:
             kp = v.keypoints[k]
             for e in spans:
                 _add_event(totals, kp, e)
-    return {t: {"rob_2d": s / c if c else None, "acc_2d": i / n if n else None, "n_frames_rob": c, "n_frames_acc": n}
-            for t, (s, c, i, n) in totals.items()}
+    return {t: {"rob_2d": s / c if c else None, "acc_2d": i / n if n else None, "n_frames_rob": c, "n_frames_acc": n,
+                "n_frames_difficult": d}
+            for t, (s, c, i, n, d) in totals.items()}
+
+
+def event_line(kind: str, d: dict) -> str:
+    """One row of the breakdown; a type with no scored frame says whether its frames were all difficult
+    (left out by the protocol, e.g. smoke) or there were none."""
+    if not d["n_frames_rob"] and not d["n_frames_acc"]:
+        why = (f"all {d['n_frames_difficult']} frames difficult: outside the protocol's scores"
+               if d.get("n_frames_difficult") else "no frames inside these events")
+        return f"  {kind:<4} {why}"
+    rob = "-" if d["rob_2d"] is None else f"{d['rob_2d']:.3f}"
+    acc = "-" if d["acc_2d"] is None else f"{d['acc_2d']:.3f}"
+    more = f", {d['n_frames_difficult']} difficult left out" if d.get("n_frames_difficult") else ""
+    return f"  {kind:<4} Rob 2D {rob:>6}  Acc 2D {acc:>6}  ({d['n_frames_rob']} frames{more})"
 
 
 def _add_event(totals: dict, kp, e: dict) -> None:
     frames = range(e["start_frame"], e["end_frame"] + 1)
-    t = totals.setdefault(e["type"], [0, 0, 0.0, 0])
+    t = totals.setdefault(e["type"], [0, 0, 0.0, 0, 0])
     for rec in kp.records:
+        t[4] += sum(f in rec.difficult for f in frames)
         t[0] += sum(f in rec.success for f in frames)
         t[1] += sum(f in rec.counted for f in frames)
         ious = [rec.ious[f] for f in frames if f in rec.ious]
