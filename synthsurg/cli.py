@@ -67,7 +67,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 result = evaluate_subset(config, subset, functools.partial(get_tracker, args.tracker), jobs=args.jobs,
                                          on_video=lambda v: bar.update(frames[(v.case, v.video)]))
             else:
-                result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
+                result = evaluate_subset(config, subset, factory, on_frame=bar.update)
         results.append(result)
         print(table(result))
         for line in unscorable(result):
@@ -158,9 +158,12 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_points(args: argparse.Namespace) -> int:
+    import functools
+
     from tqdm import tqdm
 
     from synthsurg.format.surgt import read_config
+    from synthsurg.parallel import process_map
     from synthsurg.points import score as ps
 
     config = read_config(_config_path(args.path))
@@ -174,36 +177,54 @@ def cmd_points(args: argparse.Namespace) -> int:
     if len(set(names)) != len(names):
         raise InputError(f"{config.path}: a video id appears in more than one subset; choose one with --subset")
     videos = [ps.load_points_video(n, v.path) for n, v in zip(names, entries)]  # bad input before any work
-    errors: list[str] = []
     if args.predictions is not None:
         known = [f"{v.case}/{v.video}" for s in config.subsets for v in s.videos]
         preds = ps.read_predictions(args.predictions, names, known)
-        source = str(args.predictions)
+        source, make, desc = str(args.predictions), None, ""
     else:
         from synthsurg.trackers import get_point_tracker
 
-        factory = get_point_tracker(args.tracker)
-        preds = {}
-        total = sum(v.tracks["occluded_left"].shape[1] for v in videos)
-        with tqdm(total=total, desc=f"points [{factory.name}]", unit="frame", file=sys.stderr,
-                  disable=args.quiet) as bar:
-            for v in videos:
-                preds[v.name], errs = ps.track_video(v, factory, args.mode, config.is_to_rectify,
-                                                     on_frame=lambda: bar.update())
-                errors += errs
-        source = f"tracker {factory.name}"
-        if args.save_predictions:
-            ps.write_predictions(args.save_predictions, preds)
-    scores = [ps.score_points_video(v, preds[v.name], args.mode, args.native_px,
-                                    source=source if args.predictions is not None else "") for v in videos]
+        name = get_point_tracker(args.tracker).name  # an unknown tracker: one line before any work
+        preds, source, desc = {}, f"tracker {name}", f"points [{name}]"
+        make = functools.partial(get_point_tracker, args.tracker)
+    work = functools.partial(_points_one, make_factory=make, mode=args.mode, rectify=config.is_to_rectify,
+                             native_px=args.native_px, source=str(args.predictions) if args.predictions else "")
+    frames = [v.tracks["occluded_left"].shape[1] for v in videos]
+    with tqdm(total=sum(frames), desc=desc, unit="frame", file=sys.stderr,
+              disable=args.quiet or make is None) as bar:  # scoring a file takes no time worth a bar
+        done = process_map(work, [(v, preds.get(v.name)) for v in videos], args.jobs,
+                           lambda i, r: bar.update(frames[i]))
+    errors = [e for _, errs, _, _ in done for e in errs]
+    scores = [score for _, _, score, _ in done]
+    if args.predictions is None and args.save_predictions:
+        ps.write_predictions(args.save_predictions, {v.name: pred for v, (pred, _, _, _) in zip(videos, done)})
     total_scores = ps.overall(scores)
     print(ps.table(scores, total_scores, args.mode, args.native_px))
     for e in errors:
         print(f"error: {e}", file=sys.stderr)
     if args.json:
-        out = ps.to_json(scores, total_scores, args.mode, args.native_px, source, errors)
+        out = ps.to_json(scores, total_scores, args.mode, args.native_px, source, errors,
+                         tissue={v.name: t for v, (_, _, _, t) in zip(videos, done)},
+                         presets=_presets(config.path.parent))
         atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
     return 3 if errors else 0
+
+
+def _points_one(item, **kw):
+    """One video of `points` (a worker's unit of work): its predictions, errors, scores, tissue-only scores."""
+    from synthsurg.points.score import video_scores
+
+    video, pred = item
+    return video_scores(video, pred, **kw)
+
+
+def _presets(root: Path) -> dict[str, str]:
+    """CASE/VIDEO -> the preset it was generated with, from a generated dataset's manifest.json ({} otherwise)."""
+    try:
+        manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
+        return {f"{v['case']}/{v['video']}": str(v["preset"]) for v in manifest["videos"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -279,6 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     pt.add_argument("--json", type=Path, help="write the scores as JSON here")
     pt.add_argument("--save-predictions", type=Path, metavar="FILE.npz",
                     help="with --tracker: write its predictions in the --predictions layout")
+    pt.add_argument("--jobs", type=_jobs, default=default_jobs(), metavar="N",
+                    help="track and score N videos at a time, in N processes (default: this machine's cores); the "
+                         "scores are the same for any N")
     pt.add_argument("--quiet", action="store_true", help="no progress bar")
     pt.set_defaults(func=cmd_points)
 

@@ -349,6 +349,34 @@ def score_points_video(video: PointsVideo, pred: Mapping[str, np.ndarray], mode:
                        where=f"{source}: {video.name}" if source else video.name)
 
 
+TISSUE_KEYS = TAPVID_KEYS + tuple(f"{m}_{k:g}" for m in ("jaccard", "pts_within") for k in pm.TAPVID_THRESHOLDS_PX)
+
+
+def tissue_scores(video: PointsVideo, pred: Mapping[str, np.ndarray], mode: str, native_px: bool = False) -> dict:
+    """The TAP-Vid numbers (TISSUE_KEYS) over the tracks on the tissue alone (tracks.npz `shape` 0), the
+    queries and prediction rows of the others left out; NaN where no tissue track has a query."""
+    tracks = video.tracks
+    tissue = np.asarray(tracks["shape"]) == 0
+    rows = tissue if mode == "first" else tissue[queries(tracks["occluded_left"], mode).track]
+    gt = {k: np.asarray(tracks[k])[tissue] for k in ("points_left", "occluded_left")}
+    sub = {k: np.asarray(pred[k])[rows] for k in ("points_left", "occluded_left")}
+    got = score_video(gt, sub, mode, native_wh_px=(video.width_px, video.height_px), native_px=native_px,
+                      name=video.name).metrics
+    return {k: got[k] for k in TISSUE_KEYS}
+
+
+def video_scores(video: PointsVideo, pred: Mapping[str, np.ndarray] | None, make_factory=None, mode: str = "first",
+                 rectify: bool = True, native_px: bool = False, source: str = ""
+                 ) -> tuple[dict[str, np.ndarray], list[str], VideoScore, dict]:
+    """One video's predictions (given, or from the tracker `make_factory()` makes), tracker errors, scores and
+    tissue-only scores: the unit of work `points --jobs N` runs in a process."""
+    errors: list[str] = []
+    if pred is None:
+        pred, errors = track_video(video, make_factory(), mode, rectify)
+    return pred, errors, score_points_video(video, pred, mode, native_px, source), tissue_scores(video, pred, mode,
+                                                                                                native_px)
+
+
 def read_predictions(path: Path, names: Sequence[str], known: Sequence[str] = ()) -> dict[str, dict[str, np.ndarray]]:
     """The predictions file (module docstring) as {CASE/VIDEO: {field: array}} for the videos `names`;
     a missing video, an unknown field, or a video that is in neither `names` nor `known` is an InputError."""
@@ -540,13 +568,26 @@ def table(per_video: Sequence[VideoScore], total: Mapping[str, float], mode: str
     return "\n".join(lines)
 
 
+SCHEMA_VERSION = 2
+"""The layout of `points --json` (docs/report.md); 2 added the tissue-only scores and the presets."""
+
+
 def to_json(per_video: Sequence[VideoScore], total: Mapping[str, float], mode: str, native_px: bool,
-            source: str, tracker_errors: Sequence[str] = ()) -> dict:
+            source: str, tracker_errors: Sequence[str] = (), tissue: Mapping[str, Mapping[str, float]] | None = None,
+            presets: Mapping[str, str] | None = None) -> dict:
+    """Every number of the table and each threshold's; with `tissue` (video -> tissue_scores) those and
+    their mean over videos; `presets`: video -> the preset it was generated with (a generated dataset)."""
     def clean(d):
         return {k: (None if isinstance(v, float) and math.isnan(v) else int(v) if k.startswith("n_") else v)
                 for k, v in d.items()}
 
-    return {
+    out = {"schema_version": SCHEMA_VERSION}
+    if tissue is not None:
+        out["tissue"] = {"videos": {n: clean(d) for n, d in tissue.items()},
+                         "overall": clean({k: float(np.mean([d[k] for d in tissue.values()])) for k in TISSUE_KEYS})}
+    if presets:
+        out["presets"] = dict(presets)
+    return out | {
         "mode": mode, "source": source,
         "tapvid_thresholds_px": list(pm.TAPVID_THRESHOLDS_PX),
         "tapvid_pixels": "native" if native_px else "256x256",

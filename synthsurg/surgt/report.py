@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 
+from synthsurg.parallel import process_map
 from synthsurg.surgt import metrics as m
 from synthsurg.format.events import EVENT_TYPES
 from synthsurg.format.events import read_events as read_events_file
@@ -65,36 +67,21 @@ def summarise(subset: Subset, videos: list[VideoResult]) -> SubsetResult:
 def evaluate_subset(config: DatasetConfig, subset: Subset, factory: TrackerFactory | Callable[[], TrackerFactory],
                     on_frame: Callable[[], None] | None = None, jobs: int = 1,
                     on_video: Callable[[VideoResult], None] | None = None) -> SubsetResult:
-    """Score every video of a subset. jobs > 1: the videos in that many processes, each making its tracker with
-    `factory` (then a picklable callable returning the factory, since trackers are made from lambdas); every
-    score is the same as in one process, since each video is scored on its own. on_frame: after each frame
-    (one process only); on_video: after each video, in the order they finish."""
-    if jobs <= 1 or len(subset.videos) <= 1:
+    """Score every video of a subset. jobs > 1: the videos in that many processes (synthsurg.parallel), each
+    making its tracker by calling `factory`, which must then be a picklable callable returning the factory
+    (trackers are made by lambdas, which do not pickle); each video is scored on its own, so every score is
+    the same for any jobs. on_frame: after each frame (jobs 1 only); on_video: after each video."""
+    if jobs > 1 and len(subset.videos) > 1:
+        if isinstance(factory, TrackerFactory):
+            raise ValueError("evaluate_subset: jobs > 1 needs a picklable callable that makes the tracker factory")
+        fn = functools.partial(_evaluate_one, make_factory=factory, cfg=config.results,
+                               is_to_rectify=config.is_to_rectify)
+    else:
         made = factory if isinstance(factory, TrackerFactory) else factory()
-        videos = []
-        for v in subset.videos:
-            videos.append(evaluate_video(v, made, config.results, config.is_to_rectify, on_frame=on_frame))
-            if on_video:
-                on_video(videos[-1])
-        return summarise(subset, videos)
-    if isinstance(factory, TrackerFactory):
-        raise ValueError("evaluate_subset: jobs > 1 needs a picklable callable that makes the tracker factory")
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=min(jobs, len(subset.videos)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_evaluate_one, v, factory, config.results, config.is_to_rectify): i
-                   for i, v in enumerate(subset.videos)}
-        videos: list = [None] * len(futures)
-        try:
-            for fut in as_completed(futures):
-                videos[futures[fut]] = fut.result()
-                if on_video:
-                    on_video(videos[futures[fut]])
-        except BaseException:
-            pool.shutdown(cancel_futures=True)
-            raise
+        def fn(v):
+            return evaluate_video(v, made, config.results, config.is_to_rectify, on_frame=on_frame)
+    videos = process_map(fn, subset.videos, jobs, (lambda i, v: on_video(v)) if on_video else None)
     return summarise(subset, videos)
 
 
