@@ -1,4 +1,4 @@
-"""Command line: `python -m synthsurg {generate, evaluate, stats, preview, scenarios, verify, points, export} ...`.
+"""Command line: `python -m synthsurg {generate, evaluate, stats, preview, scenarios, verify, points, export, report} ...`.
 
 Bad input: one line naming the file, field or frame, exit 2.
 """
@@ -47,8 +47,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     from synthsurg.format.surgt import read_config
     from synthsurg.surgt.protocol import load_video
-    from synthsurg.surgt.report import evaluate_subset, event_breakdown, event_line, read_events, table, to_json, \
-        unscorable
+    from synthsurg.surgt.report import dumps, evaluate_subset, event_breakdown, event_line, read_events, table, \
+        to_json, unscorable
     from synthsurg.trackers import get_tracker
 
     config = read_config(_config_path(args.path))
@@ -83,7 +83,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         out = to_json(results, factory.name, str(config.path.parent))
         for name, d in breakdown.items():
             out[name]["events"] = d
-        atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
+        atomic_write_text(Path(args.json), dumps(out))
     return 3 if any(r.tracker_errors for r in results) else 0
 
 
@@ -227,6 +227,14 @@ def _presets(root: Path) -> dict[str, str]:
         return {}
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from synthsurg.report.build import build_report
+
+    page, _ = build_report(args.results, args.out, args.dataset)
+    print(page)
+    return 0
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     from synthsurg.verify import verify
 
@@ -305,6 +313,14 @@ def main(argv: list[str] | None = None) -> int:
                          "scores are the same for any N")
     pt.add_argument("--quiet", action="store_true", help="no progress bar")
     pt.set_defaults(func=cmd_points)
+
+    rp = sub.add_parser("report", help="an HTML report of result files (evaluate --json, points --json): EAO curves, "
+                        "accuracy-robustness plots, per-case and per-event bars, TAP-Vid curves, a sortable table and, "
+                        "with --dataset, an overlay clip of each tracker's worst video")
+    rp.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
+    rp.add_argument("--out", type=Path, required=True, help="folder for index.html and its img/ (made if missing)")
+    rp.add_argument("--dataset", type=Path, help="the dataset the boxes were scored on: adds the overlay clips")
+    rp.set_defaults(func=cmd_report)
 
     vf = sub.add_parser("verify", help="self-checks of a generated dataset (checksums, GT consistency)")
     vf.add_argument("path", type=Path, help="dataset folder")

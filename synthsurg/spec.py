@@ -381,8 +381,12 @@ class Plan:
 
     name: str
     choices: tuple[SceneSpec, ...]
+    pinned: tuple[tuple[int, SceneSpec], ...] = ()  # (case index, its spec): cases not drawn
 
     def spec_for_case(self, seed: int, case_index: int) -> SceneSpec:
+        for index, spec in self.pinned:
+            if index == case_index:
+                return spec
         if len(self.choices) == 1:
             return self.choices[0]
         from synthsurg.rng import child_rng
@@ -402,7 +406,8 @@ def _flatten(raw: dict, prefix: str = "") -> dict[str, Any]:
 
 def load_plan(name_or_path: str, overrides: dict[str, Any] | None = None) -> Plan:
     """A preset, or a mix preset: `mix: [names]`, optional `max_width_px` (each preset is scaled down
-    from its native resolution to at most this width), and spec keys applied to every preset."""
+    from its native resolution to at most this width), optional `cases: {C: name}` (case_C is rendered with
+    that preset, not drawn; the other cases' draws are unchanged), and spec keys applied to every preset."""
     path = preset_path(name_or_path)
     if not path.is_file():
         load_preset(name_or_path)  # raises the not-found error
@@ -410,6 +415,10 @@ def load_plan(name_or_path: str, overrides: dict[str, Any] | None = None) -> Pla
     if not isinstance(raw, dict) or "mix" not in raw:
         return Plan(path.stem, (load_preset(name_or_path, overrides),))
     names = raw.pop("mix")
+    pins = raw.pop("cases", {})
+    if not isinstance(pins, dict) or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1
+                                             and isinstance(n, str) and n for c, n in pins.items()):
+        raise InputError(f"{path}: cases must map case numbers (1, 2, ...) to preset names, got {pins!r:.60}")
     max_w = None
     if "max_width_px" in raw:
         max_w = _convert(int, raw.pop("max_width_px"), "max_width_px", str(path))
@@ -418,15 +427,15 @@ def load_plan(name_or_path: str, overrides: dict[str, Any] | None = None) -> Pla
     if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
         raise InputError(f"{path}: mix must be a list of preset names, got {names!r:.60}")
     _build(SceneSpec, raw, "", str(path))  # the keys shared by every preset, checked here to name this file
-    for i, name in enumerate(names):
+    for where, name in [*((f"mix[{i}]", n) for i, n in enumerate(names)), *((f"cases[{c}]", n) for c, n in pins.items())]:
         if Path(name).suffix not in (".yaml", ".yml") and not is_name(name):
-            raise InputError(f"{path}: mix[{i}] {name!r:.80} is not a preset name (or a .yaml path)")
+            raise InputError(f"{path}: {where} {name!r:.80} is not a preset name (or a .yaml path)")
         if not preset_path(name).is_file():
             known = sorted(p.stem for p in SCENES_DIR.glob("*.yaml"))
-            raise InputError(f"{path}: mix[{i}] {name!r:.80}: preset not found (presets: {', '.join(known)})")
+            raise InputError(f"{path}: {where} {name!r:.80}: preset not found (presets: {', '.join(known)})")
     shared = _flatten(raw)
-    choices = []
-    for name in names:
+
+    def scaled(name: str) -> SceneSpec:
         native = load_preset(name, shared)
         extra = dict(shared)
         if max_w is not None and native.video.width_px > max_w:
@@ -434,8 +443,9 @@ def load_plan(name_or_path: str, overrides: dict[str, Any] | None = None) -> Pla
             extra["video.width_px"] = int(round(native.video.width_px * scale / 2)) * 2
             extra["video.height_px"] = int(round(native.video.height_px * scale / 2)) * 2
         extra.update(overrides or {})
-        choices.append(load_preset(name, extra))
-    return Plan(path.stem, tuple(choices))
+        return load_preset(name, extra)
+
+    return Plan(path.stem, tuple(scaled(n) for n in names), tuple((c - 1, scaled(n)) for c, n in sorted(pins.items())))
 
 
 def spec_to_dict(spec: SceneSpec) -> dict:

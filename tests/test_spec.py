@@ -72,7 +72,8 @@ def test_mixed_scales_presets_down_and_draws_per_case():
     assert sizes["handheld-abdomen"] == (400, 160, 200)  # 720x288 x 5/9
     assert sizes["beating-heart"] == (360, 288, 200)  # narrower than 480: native
     drawn = [plan.spec_for_case(0, c).name for c in range(40)]
-    assert len(set(drawn)) == 5 and drawn == [plan.spec_for_case(0, c).name for c in range(40)]
+    assert drawn[12] == "suturing"  # pinned (cases: {13: suturing}); the others drawn
+    assert len(set(drawn[:12] + drawn[13:])) == 5 and drawn == [plan.spec_for_case(0, c).name for c in range(40)]
     assert load_plan("mixed", {"video.width_px": 96, "video.height_px": 64}).choices[0].video.width_px == 96
 
 

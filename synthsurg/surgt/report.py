@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -160,8 +161,8 @@ def anchor_json(rec: FrameRecords, st: m.Stats) -> dict:
     frames = range(first, last + 1) if first is not None else range(0)
     return {"anchor": rec.anchor, "init_frame": rec.init_frame, "first_frame": first,
             "fail_2d_frame": rec.fail_2d_frame, "fail_3d_frame": rec.fail_3d_frame, **_stats_json(st),
-            "iou": [rec.frame_iou.get(f) for f in frames],
-            "err_3d_mm": [rec.frame_err_3d.get(f) for f in frames],
+            "iou": [_num(rec.frame_iou.get(f)) for f in frames],
+            "err_3d_mm": [_num(rec.frame_err_3d.get(f)) for f in frames],
             "box_left": [_box_json(rec.boxes.get(f, (None, None))[0]) for f in frames],
             "box_right": [_box_json(rec.boxes.get(f, (None, None))[1]) for f in frames]}
 
@@ -188,6 +189,30 @@ def to_json(results: list[SubsetResult], tracker: str = "", dataset: str = "") -
         d["tracker_errors"] = r.tracker_errors
         out[r.name] = d
     return out
+
+
+def dumps(out: dict) -> str:
+    """The JSON text of to_json: indented, but each anchor's record, and each list of numbers, on one line
+    (per-frame lists would otherwise take a line per number)."""
+    import json
+
+    lines: list[str] = []
+
+    def one_line(node) -> str:
+        lines.append(json.dumps(node, separators=(", ", ": ")))
+        return f"@line{len(lines) - 1}@"
+
+    def compact(node, key=""):
+        if isinstance(node, dict):
+            return {k: compact(v, k) for k, v in node.items()}
+        if isinstance(node, list):
+            if key == "anchors" or not any(isinstance(x, (dict, list)) for x in node):
+                return [one_line(x) for x in node] if key == "anchors" else one_line(node)
+            return [compact(x) for x in node]
+        return node
+
+    text = json.dumps(compact(out), indent=2)
+    return re.sub(r'"@line(\d+)@"', lambda mt: lines[int(mt.group(1))], text) + "\n"
 
 
 EventMap = dict[tuple[str, str, int], list[dict]]  # (case, video, keypoint) -> events

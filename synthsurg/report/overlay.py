@@ -1,0 +1,138 @@
+"""Overlay clips: a tracker's boxes over the ground truth, left and right view side by side, as a GIF.
+
+Drawn from a result file's per-anchor records (the boxes the tracker gave, its failure frames) and the
+dataset's video and GT, read and rectified as the evaluator reads them; the tracker is not run again.
+A failure frame has a red border and a label, and is held on screen longer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from synthsurg.errors import InputError
+from synthsurg.format.names import is_within
+from synthsurg.format.rectify import Rectifier
+from synthsurg.format.surgt import read_config
+from synthsurg.format.video import stereo_frames
+from synthsurg.surgt.protocol import load_video
+
+GT_BGR = (60, 200, 60)
+PRED_BGR = (230, 60, 230)
+FAIL_BGR = (40, 40, 230)
+WIDTH_PX = 720  # the pair side by side is scaled to this width (but at most 3 times up)
+MAX_FRAMES = 300  # longer runs keep every k-th frame (and every marked one)
+FRAME_MS, HOLD_MS = 40, 700
+
+
+@dataclass(frozen=True)
+class Worst:
+    """The video a tracker did worst on (lowest Rob 2D), and the anchor the clip shows."""
+
+    subset: str
+    case: str
+    video: str
+    keypoint: int
+    anchor: dict  # the anchor's record in the result file
+    rob_2d: float
+
+
+def worst_video(subsets: dict[str, dict]) -> Worst | None:
+    """The scored video with the lowest Rob 2D (then EAO); of its anchors, the first that failed in 2D, else
+    the first initialised. None when no video has a Rob 2D."""
+    best = None
+    for subset, s in subsets.items():
+        for case, c in s["cases"].items():
+            for video, v in c["videos"].items():
+                if v.get("rob_2d") is None:
+                    continue
+                key = (v["rob_2d"], v.get("eao") if v.get("eao") is not None else 2.0)
+                if best is None or key < best[0]:
+                    best = (key, subset, case, video, v)
+    if best is None:
+        return None
+    (rob, _), subset, case, video, v = best
+    anchors = [(k["keypoint"], a) for k in v.get("keypoints", []) for a in k["anchors"] if a.get("init_frame") is not None]
+    if not anchors:
+        return None
+    keypoint, anchor = next(((k, a) for k, a in anchors if a.get("fail_2d_frame") is not None), anchors[0])
+    return Worst(subset, case, video, keypoint, anchor, rob)
+
+
+def _draw_box(img: np.ndarray, box, colour, scale: float) -> None:
+    import cv2 as cv
+
+    if box is None:
+        return
+    u, v, w, h = (float(x) * scale for x in box)
+    cv.rectangle(img, (int(round(u)), int(round(v))), (int(round(u + w)), int(round(v + h))), colour, 1, cv.LINE_AA)
+
+
+def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dict]:
+    """Write the GIF of `worst`'s anchor to `out`; returns the marks drawn: [{frame, kind}] with kind
+    "2D failure" or "3D failure"."""
+    import cv2 as cv
+    from PIL import Image
+
+    dataset = Path(dataset)
+    config = read_config(dataset / "config.yaml" if dataset.is_dir() else dataset)
+    entry = next((v for s in config.subsets if s.name == worst.subset for v in s.videos
+                  if (v.case, v.video) == (worst.case, worst.video)), None)
+    if entry is None:
+        raise InputError(f"{config.path}: no video {worst.subset}/{worst.case}/{worst.video}, which the result "
+                         f"file scores: is --dataset the dataset it was evaluated on?")
+    if not is_within(entry.path, config.path.parent):
+        raise InputError(f"{config.path}: video {worst.case}/{worst.video} lies outside the dataset")
+    data = load_video(entry.path)
+    info = data.info
+    if worst.keypoint >= len(data.gt):
+        raise InputError(f"{entry.path}: the result file has keypoint {worst.keypoint}, info.yaml names "
+                         f"{len(data.gt)} gt file(s)")
+    gt = data.gt[worst.keypoint]
+    a = worst.anchor
+    first, n = a["first_frame"], len(a["box_left"])
+    marks = {a[k]: name for k, name in (("fail_3d_frame", "3D failure"), ("fail_2d_frame", "2D failure"))
+             if a.get(k) is not None}
+    frames_wanted = range(a["init_frame"], first + n)
+    step = max(1, -(-len(frames_wanted) // MAX_FRAMES))
+    keep = {f for f in frames_wanted if (f - frames_wanted.start) % step == 0} | set(marks)
+    rect = Rectifier.from_calibration(data.calib, info.width_px, info.height_px) if config.is_to_rectify else None
+    scale = min(3.0, WIDTH_PX / (2 * info.width_px))
+    images, durations = [], []
+    for f, (left, right) in enumerate(stereo_frames(data.video_path, info.video_stack, info.width_px, info.height_px,
+                                                    rect)):
+        if f >= frames_wanted.stop:
+            break
+        if f not in keep:
+            continue
+        if f >= len(gt):
+            raise InputError(f"{entry.path / info.name_ground_truth[worst.keypoint]}: ground truth has {len(gt)} "
+                             f"frames, the video more (frame {f})")
+        views = []
+        j = f - first
+        for img, gt_box, key in ((left, gt[f].box_left, "box_left"), (right, gt[f].box_right, "box_right")):
+            img = cv.resize(img, (round(info.width_px * scale), round(info.height_px * scale)),
+                            interpolation=cv.INTER_AREA if scale < 1 else cv.INTER_NEAREST)
+            _draw_box(img, gt_box, GT_BGR, scale)
+            if 0 <= j < n:
+                _draw_box(img, a[key][j], PRED_BGR, scale)
+            views.append(img)
+        pair = np.concatenate(views, axis=1)
+        text = f"{label}  frame {f}" + ("  init" if f == a["init_frame"] else "")
+        if f in marks:
+            cv.rectangle(pair, (0, 0), (pair.shape[1] - 1, pair.shape[0] - 1), FAIL_BGR, 4)
+            text += f"  {marks[f].upper()}"
+        cv.putText(pair, text, (6, 14), cv.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv.LINE_AA)
+        cv.putText(pair, text, (6, 14), cv.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv.LINE_AA)
+        images.append(Image.fromarray(pair[..., ::-1]))
+        durations.append(HOLD_MS if f in marks else FRAME_MS * step)
+    if not images:
+        raise InputError(f"{data.video_path}: no frame from {frames_wanted.start} on")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.partial")
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0,
+                   optimize=False)
+    tmp.replace(out)
+    return [{"frame": f, "kind": k} for f, k in sorted(marks.items())]

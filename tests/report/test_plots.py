@@ -1,0 +1,100 @@
+"""The report's figures carry the numbers of the result files: checked on the plotted data, not pixels."""
+
+import math
+
+import numpy as np
+import pytest
+
+from synthsurg.report import plots
+
+
+def subset(curve, eao, n_min=2, n_max=4, cases=None, **top):
+    return {"eao_curve": curve, "eao": eao, "n_min": n_min, "n_max": n_max, "cases": cases or {}, **top}
+
+
+def test_the_eao_curve_is_the_json_curve_with_its_window_shaded():
+    fig = plots.eao_curve("test", [("a", subset([0.9, 0.8, None, 0.5], 0.65)), ("b", subset([1.0, 0.25], 0.25))])
+    ax = fig.axes[0]
+    lines = ax.get_lines()
+    assert [line.get_label() for line in lines] == ["a (EAO 0.650)", "b (EAO 0.250)"]
+    x, y = lines[0].get_data()
+    assert list(x) == [1, 2, 3, 4]  # sequence length 1.. (the curve's entry i is length i + 1)
+    assert y[0] == 0.9 and y[1] == 0.8 and math.isnan(y[2]) and y[3] == 0.5  # null: no frame there, a gap
+    assert list(lines[1].get_data()[1]) == [1.0, 0.25]
+    (span,) = ax.patches
+    assert (span.get_x(), span.get_x() + span.get_width()) == (2, 4)  # N_min..N_max
+    assert "EAO window 2..4" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def case(rob_2d, acc_2d, rob_3d, err_3d, eao=0.5):
+    return {"rob_2d": rob_2d, "acc_2d": acc_2d, "rob_3d": rob_3d, "err_3d": err_3d, "eao": eao, "videos": {}}
+
+
+def test_two_trackers_give_two_markers_per_panel_at_their_scores():
+    a = subset([1.0], 1.0, rob_2d=0.9, acc_2d=0.7, rob_3d=0.8, err_3d=3.0,
+               cases={"case_1": case(1.0, 0.75, 0.9, 2.0), "case_2": case(0.8, 0.65, 0.7, 4.0)})
+    b = subset([0.5], 0.5, rob_2d=0.4, acc_2d=0.3, rob_3d=0.2, err_3d=9.0,
+               cases={"case_1": case(0.5, 0.35, 0.3, 8.0)})
+    fig = plots.accuracy_robustness("test", [("a", a), ("b", b)], "2d")
+    overall, c1, c2 = [ax for ax in fig.axes if ax.get_visible()]
+    assert overall.get_title() == "overall" and c1.get_title() == "case_1"
+    got = [(line.get_label(), *map(float, np.ravel(line.get_data()))) for line in overall.get_lines()]
+    assert got == [("a", 0.9, 0.7), ("b", 0.4, 0.3)]
+    assert [(line.get_label(), *map(float, np.ravel(line.get_data()))) for line in c2.get_lines()] == [("a", 0.8, 0.65)]
+    fig3 = plots.accuracy_robustness("test", [("a", a), ("b", b)], "3d")
+    got3 = [tuple(map(float, np.ravel(line.get_data()))) for line in fig3.axes[0].get_lines()]
+    assert got3 == [(0.8, 3.0), (0.2, 9.0)]
+
+
+def test_case_bars_are_the_case_scores_and_a_missing_score_is_named():
+    a = subset([1.0], 0.6, rob_2d=0.9, rob_3d=0.8, cases={"case_1": case(1.0, 0, 0.5, 0, eao=0.7)})
+    b = subset([1.0], None, rob_2d=0.4, rob_3d=0.2, cases={"case_1": case(0.5, 0, 0.25, 0, eao=None)})
+    fig = plots.case_bars("test", [("a", a), ("b", b)])
+    eao_ax = fig.axes[0]
+    heights = [p.get_height() for p in eao_ax.patches]
+    assert heights == [0.7, 0.6, 0.0, 0.0]  # a: case_1, overall; b: no EAO (drawn as nothing)
+    assert [t.get_text() for t in eao_ax.texts] == ["n/a", "n/a"]
+    assert [p.get_height() for p in fig.axes[2].patches] == [0.5, 0.8, 0.25, 0.2]  # Rob 3D
+
+
+def test_event_bars_show_the_scored_types_and_name_the_all_difficult_ones():
+    ev = {"i_o": {"rob_2d": 0.5, "acc_2d": 0.75, "n_frames_rob": 4, "n_frames_acc": 2, "n_frames_difficult": 0},
+          "s": {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 6},
+          "f": {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 0}}
+    fig = plots.event_bars("test", [("a", subset([1.0], 1.0, events=ev))])
+    rob, acc = fig.axes[:2]
+    assert [p.get_height() for p in rob.patches] == [0.5, 0.0]  # i_o, s (f has no frames: left out)
+    assert [p.get_height() for p in acc.patches] == [0.75, 0.0]
+    labels = [t.get_text() for t in acc.get_xticklabels()]
+    assert labels == ["i_o: instrument occl.", "s: smoke (all difficult)"]
+
+
+def points_result(aj, within, jaccard, videos, presets=None, tissue_aj=None):
+    thr = [1, 2, 4, 8, 16]
+    overall = {"aj": aj, "delta_avg": float(np.mean(within)), "oa": 0.9,
+               **{f"pts_within_{k}": v for k, v in zip(thr, within)}, **{f"jaccard_{k}": v for k, v in zip(thr, jaccard)}}
+    d = {"schema_version": 2, "tapvid_thresholds_px": thr, "tapvid_pixels": "256x256", "overall": overall,
+         "videos": {name: {"aj": v, "delta_avg": v, "oa": 1.0} for name, v in videos.items()}}
+    if presets:
+        d["presets"] = presets
+    if tissue_aj is not None:
+        d["tissue"] = {"overall": {"aj": tissue_aj, "delta_avg": 0.5, "oa": 0.5}, "videos": {}}
+    return d
+
+
+def test_tapvid_curves_and_aj_per_case_and_preset():
+    d = points_result(0.5, [0.1, 0.3, 0.5, 0.7, 0.9], [0.05, 0.2, 0.4, 0.6, 0.8],
+                      {"case_1/1": 0.2, "case_1/2": 0.4, "case_2/1": 0.9},
+                      presets={"case_1/1": "beating-heart", "case_1/2": "suturing", "case_2/1": "suturing"},
+                      tissue_aj=0.6)
+    fig = plots.tapvid_curves([("lk", d)])
+    within, jac = fig.axes
+    x, y = within.get_lines()[0].get_data()
+    assert list(x) == [1, 2, 4, 8, 16] and list(y) == [0.1, 0.3, 0.5, 0.7, 0.9]
+    assert list(jac.get_lines()[0].get_data()[1]) == [0.05, 0.2, 0.4, 0.6, 0.8]
+    by_case, by_preset = plots.aj_by_group([("lk", d)]).axes
+    assert [p.get_height() for p in by_case.patches] == pytest.approx([0.3, 0.9])  # mean over each case's videos
+    assert [t.get_text() for t in by_case.get_xticklabels()] == ["case_1", "case_2"]
+    assert [p.get_height() for p in by_preset.patches] == pytest.approx([0.2, 0.65])
+    tissue = plots.tissue_vs_all([("lk", d)]).axes[0]
+    assert [p.get_height() for p in tissue.patches][:2] == [0.5, 0.6]  # AJ all, AJ tissue
