@@ -116,7 +116,7 @@ def case_bars(subset: str, series: Series) -> Figure:
     """EAO, Rob 2D and Rob 3D per case and overall, one bar per tracker."""
     cases = list(dict.fromkeys(c for _, d in series for c in d["cases"]))
     groups = [*cases, "overall"]
-    fig, axes = plt.subplots(3, 1, figsize=(max(6.0, 0.5 * len(groups) * max(len(series), 1) + 2), 7),
+    fig, axes = plt.subplots(3, 1, figsize=(min(14.0, max(6.0, 0.5 * len(groups) * max(len(series), 1) + 2)), 7),
                              layout="constrained", sharex=True)
     for ax, key, name in zip(axes, ("eao", "rob_2d", "rob_3d"), ("EAO", "Rob 2D", "Rob 3D")):
         _grouped_bars(ax, groups, series, lambda d, g: (d if g == "overall" else d["cases"].get(g, {})).get(key))
@@ -133,7 +133,7 @@ def event_bars(subset: str, series: Series) -> Figure:
     events = [d.get("events", {}) for _, d in series]
     groups = [t for t in EVENT_TYPES if any(e.get(t, {}).get("n_frames_rob") or e.get(t, {}).get("n_frames_acc")
                                             or e.get(t, {}).get("n_frames_difficult") for e in events)]
-    fig, axes = plt.subplots(2, 1, figsize=(max(6.5, 0.55 * len(groups) * max(len(series), 1) + 2), 5.6),
+    fig, axes = plt.subplots(2, 1, figsize=(min(14.0, max(6.5, 0.55 * len(groups) * max(len(series), 1) + 2)), 5.6),
                              layout="constrained", sharex=True)
     for ax, key, name in zip(axes, ("rob_2d", "acc_2d"), ("Rob 2D", "Acc 2D")):
         _grouped_bars(ax, groups, series, lambda d, g: d.get("events", {}).get(g, {}).get(key))

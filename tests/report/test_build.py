@@ -47,7 +47,7 @@ def test_the_json_records_each_anchor_and_its_failure(scored):
     (a,) = d["test"]["cases"]["case_2"]["videos"]["1"]["keypoints"][0]["anchors"]
     assert (a["anchor"], a["init_frame"], a["first_frame"]) == (5, 5, 6)
     assert a["iou"][:9] == [1.0] * 9 and a["iou"][9:19] == [0.0] * 10  # frames 6-14, then the misses 15-24
-    assert a["fail_2d_frame"] == 24 and a["fail_3d_frame"] is None  # 100 px in both views: the same disparity
+    assert a["fail_2d_frame"] == 24 and a["fail_3d_frame"] is None  # 100 px off is 50 mm: within the 100 mm threshold
     assert a["iou"][19:] == [None] * (N - 25)  # not scored in 2D after the failure
     # the toy GT box: 12 px at u = 20 + f (left view), v = 14; the tracker's boxes until the video ends
     assert len(a["box_left"]) == N - 6 and a["box_left"][0] == [26, 14, 12, 12] and a["box_left"][9][0] == 135
