@@ -41,7 +41,7 @@ def main() -> None:
         print(f"{job.case}/{job.video} ({spec.name}): " + ", ".join(f"{t} {per_frame[t]}" for t in EVENT_TYPES
                                                                    if per_frame[t]) + f"  [{time.perf_counter() - t0:.0f} s]",
               flush=True)
-    print(f"videos with each event type (frames): " + ", ".join(f"{t} {videos[t]} ({frames[t]})" for t in EVENT_TYPES)
+    print("videos with each event type (frames): " + ", ".join(f"{t} {videos[t]} ({frames[t]})" for t in EVENT_TYPES)
           + f"; {time.perf_counter() - t_all:.0f} s")
     missing = [t for t in EVENT_TYPES if not videos[t]]
     print("every event type occurs" if not missing else f"missing: {', '.join(missing)}")

@@ -67,7 +67,9 @@ def _draw_box(img: np.ndarray, box, colour, scale: float) -> None:
     if box is None:
         return
     u, v, w, h = (float(x) * scale for x in box)
-    cv.rectangle(img, (int(round(u)), int(round(v))), (int(round(u + w)), int(round(v + h))), colour, 1, cv.LINE_AA)
+    corners = (int(round(u)), int(round(v))), (int(round(u + w)), int(round(v + h)))
+    cv.rectangle(img, *corners, (0, 0, 0), 4)  # a dark rim: the box reads over any texture
+    cv.rectangle(img, *corners, colour, 2)
 
 
 def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dict]:
@@ -122,7 +124,7 @@ def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dic
         pair = np.concatenate(views, axis=1)
         text = f"{label}  frame {f}" + ("  init" if f == a["init_frame"] else "")
         if f in marks:
-            cv.rectangle(pair, (0, 0), (pair.shape[1] - 1, pair.shape[0] - 1), FAIL_BGR, 4)
+            cv.rectangle(pair, (0, 0), (pair.shape[1] - 1, pair.shape[0] - 1), FAIL_BGR, 8)
             text += f"  {marks[f].upper()}"
         cv.putText(pair, text, (6, 14), cv.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv.LINE_AA)
         cv.putText(pair, text, (6, 14), cv.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv.LINE_AA)
