@@ -228,7 +228,12 @@ def _presets(root: Path) -> dict[str, str]:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from synthsurg.report.build import build_report
+    try:
+        from synthsurg.report.build import build_report
+    except ModuleNotFoundError as e:
+        if e.name not in ("matplotlib", "PIL"):
+            raise
+        raise InputError(f"report needs {e.name} (python3 -m pip install matplotlib)") from None
 
     page, _ = build_report(args.results, args.out, args.dataset)
     print(page)

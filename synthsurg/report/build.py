@@ -8,6 +8,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
+from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text
 from synthsurg.report import plots
 from synthsurg.report.overlay import overlay_clip, worst_video
@@ -161,6 +162,8 @@ def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> t
     """Write out/index.html and out/img/; returns the page and the overlays' marks per tracker."""
     results = read_results([Path(p) for p in paths])
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: --out must be a folder, this is a file")
     (out / IMG).mkdir(parents=True, exist_ok=True)
     boxes = [r for r in results if isinstance(r, BoxResult)]
     points = [r for r in results if isinstance(r, PointResult)]

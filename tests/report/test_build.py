@@ -102,6 +102,18 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     assert main(["report", str(tmp_path / "junk.json"), "--out", str(tmp_path / "r")]) == 2
     assert "junk.json: not a result file" in capsys.readouterr().err
     assert not (tmp_path / "r" / "index.html").exists()
+    assert main(["report", str(old), "--out", str(old)]) == 2  # checked before anything is written
+
+
+def test_out_must_be_a_folder_and_the_dataset_must_hold_the_videos(scored, tmp_path, capsys):
+    root, results = scored
+    (tmp_path / "file").write_text("x")
+    assert main(["report", *map(str, results), "--out", str(tmp_path / "file")]) == 2
+    assert "--out must be a folder" in capsys.readouterr().err
+    other = write_dataset(tmp_path / "other", {("case_9", "1"): ([moving_gt(10)], [[0]])})
+    assert main(["report", *map(str, results), "--out", str(tmp_path / "r"), "--dataset", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no video test/case_" in err and "is --dataset the dataset" in err
 
 
 def test_points_results_give_the_tapvid_section(tmp_path):
