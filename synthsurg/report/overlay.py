@@ -22,8 +22,8 @@ from synthsurg.surgt.protocol import load_video
 GT_BGR = (60, 200, 60)
 PRED_BGR = (230, 60, 230)
 FAIL_BGR = (40, 40, 230)
-WIDTH_PX = 720  # the pair side by side is scaled to this width (but at most 3 times up)
-MAX_FRAMES = 300  # longer runs keep every k-th frame (and every marked one)
+WIDTH_PX = 560  # the pair side by side is scaled to this width (but at most 3 times up)
+MAX_FRAMES = 120  # longer runs keep every k-th frame (and every marked one): a GIF stays a few MB
 FRAME_MS, HOLD_MS = 40, 700
 
 
