@@ -343,3 +343,21 @@ def test_overall_3d_is_over_the_videos_that_have_a_right_view():
     assert total["aj"] == pytest.approx(0.5) and total["stir_2d_identity"] == pytest.approx(0.5)
     assert "STIR3D id" in ps.table([with_right, without], total, "first", False).splitlines()[1]
     assert "-" in ps.table([with_right, without], total, "first", False).splitlines()[4]
+
+
+@pytest.mark.parametrize("mode", ["first", "strided"])
+def test_tissue_only_scores_leave_the_tools_tracks_out(tmp_path, mode):
+    """Four tracks, the last two on a tool (shape 2): predicted exactly on the tissue, 100 px off on the tool.
+    Over all tracks AJ is the mean of 1 and 0 per frame (0.5); over the tissue alone it is 1."""
+    gt = toy_tracks(12)
+    gt["shape"] = np.array([0, 0, 2, 2], np.int8)
+    q = ps.queries(gt["occluded_left"], mode)
+    pred = {"points_left": gt["points_left"][q.track].astype(np.float64), "occluded_left": gt["occluded_left"][q.track]}
+    tool_rows = q.track >= 2
+    pred["points_left"][tool_rows, :, 0] += 100.0
+    pred["points_left"][np.arange(len(q)), q.frame] = gt["points_left"][q.track, q.frame]  # the query points
+    video = ps.PointsVideo("case_1/1", tmp_path, W, H, "horizontal", tmp_path / "v.mp4", None, Q, gt)
+    tissue = ps.tissue_scores(video, pred, mode, native_px=True)
+    assert tissue["aj"] == 1.0 and tissue["delta_avg"] == 1.0 and tissue["oa"] == 1.0
+    everything = ps.score_video(gt, pred, mode, native_wh_px=(W, H), native_px=True).metrics
+    assert everything["delta_avg"] == pytest.approx(0.5)
