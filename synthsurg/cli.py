@@ -1,4 +1,4 @@
-"""Command line: `python -m synthsurg {generate, evaluate, stats, preview, scenarios, verify, points, export} ...`.
+"""Command line: `python -m synthsurg {generate, evaluate, stats, preview, scenarios, verify, points, export, report} ...`.
 
 Bad input: one line naming the file, field or frame, exit 2.
 """
@@ -23,12 +23,32 @@ def _config_path(path: Path) -> Path:
     return path
 
 
+def default_jobs() -> int:
+    """The cores this process may run on."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _jobs(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number, got {value!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be at least 1, got {n}")
+    return n
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    import functools
+
     from tqdm import tqdm
 
     from synthsurg.format.surgt import read_config
     from synthsurg.surgt.protocol import load_video
-    from synthsurg.surgt.report import evaluate_subset, event_breakdown, read_events, table, to_json, unscorable
+    from synthsurg.surgt.report import dumps, evaluate_subset, event_breakdown, event_line, read_events, table, \
+        to_json, unscorable
     from synthsurg.trackers import get_tracker
 
     config = read_config(_config_path(args.path))
@@ -40,10 +60,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     breakdown: dict = {}
     for subset in subsets:
         # every video's files are read once before the progress bar starts, so that bad input is one line
-        total = sum(len(load_video(v.path).gt[0]) for v in subset.videos)
-        with tqdm(total=total, desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
+        frames = {(v.case, v.video): len(load_video(v.path).gt[0]) for v in subset.videos}
+        with tqdm(total=sum(frames.values()), desc=f"{subset.name} [{factory.name}]", unit="frame", file=sys.stderr,
                   disable=args.quiet) as bar:
-            result = evaluate_subset(config, subset, factory, on_frame=lambda: bar.update())
+            if args.jobs > 1 and len(subset.videos) > 1:  # each process makes its own tracker (lambdas do not pickle)
+                result = evaluate_subset(config, subset, functools.partial(get_tracker, args.tracker), jobs=args.jobs,
+                                         on_video=lambda v: bar.update(frames[(v.case, v.video)]))
+            else:
+                result = evaluate_subset(config, subset, factory, on_frame=bar.update)
         results.append(result)
         print(table(result))
         for line in unscorable(result):
@@ -52,16 +76,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             breakdown[subset.name] = event_breakdown(result, read_events(subset, Path(args.events) if args.events else None))
             print(f"by event type (frames inside the events of {args.events or 'events_K.json'}):")
             for t, d in breakdown[subset.name].items():
-                rob = "-" if d["rob_2d"] is None else f"{d['rob_2d']:.3f}"
-                acc = "-" if d["acc_2d"] is None else f"{d['acc_2d']:.3f}"
-                print(f"  {t:<4} Rob 2D {rob:>6}  Acc 2D {acc:>6}  ({d['n_frames_rob']} frames)")
+                print(event_line(t, d))
         for e in result.tracker_errors:
             print(f"error: {e}", file=sys.stderr)
     if args.json:
-        out = to_json(results)
+        out = to_json(results, factory.name, str(config.path.parent))
         for name, d in breakdown.items():
             out[name]["events"] = d
-        atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
+        atomic_write_text(Path(args.json), dumps(out))
     return 3 if any(r.tracker_errors for r in results) else 0
 
 
@@ -136,9 +158,12 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_points(args: argparse.Namespace) -> int:
+    import functools
+
     from tqdm import tqdm
 
     from synthsurg.format.surgt import read_config
+    from synthsurg.parallel import process_map
     from synthsurg.points import score as ps
 
     config = read_config(_config_path(args.path))
@@ -152,36 +177,67 @@ def cmd_points(args: argparse.Namespace) -> int:
     if len(set(names)) != len(names):
         raise InputError(f"{config.path}: a video id appears in more than one subset; choose one with --subset")
     videos = [ps.load_points_video(n, v.path) for n, v in zip(names, entries)]  # bad input before any work
-    errors: list[str] = []
     if args.predictions is not None:
         known = [f"{v.case}/{v.video}" for s in config.subsets for v in s.videos]
         preds = ps.read_predictions(args.predictions, names, known)
-        source = str(args.predictions)
+        source, make, desc = str(args.predictions), None, ""
     else:
         from synthsurg.trackers import get_point_tracker
 
-        factory = get_point_tracker(args.tracker)
-        preds = {}
-        total = sum(v.tracks["occluded_left"].shape[1] for v in videos)
-        with tqdm(total=total, desc=f"points [{factory.name}]", unit="frame", file=sys.stderr,
-                  disable=args.quiet) as bar:
-            for v in videos:
-                preds[v.name], errs = ps.track_video(v, factory, args.mode, config.is_to_rectify,
-                                                     on_frame=lambda: bar.update())
-                errors += errs
-        source = f"tracker {factory.name}"
-        if args.save_predictions:
-            ps.write_predictions(args.save_predictions, preds)
-    scores = [ps.score_points_video(v, preds[v.name], args.mode, args.native_px,
-                                    source=source if args.predictions is not None else "") for v in videos]
+        name = get_point_tracker(args.tracker).name  # an unknown tracker: one line before any work
+        preds, source, desc = {}, f"tracker {name}", f"points [{name}]"
+        make = functools.partial(get_point_tracker, args.tracker)
+    work = functools.partial(_points_one, make_factory=make, mode=args.mode, rectify=config.is_to_rectify,
+                             native_px=args.native_px, source=str(args.predictions) if args.predictions else "")
+    frames = [v.tracks["occluded_left"].shape[1] for v in videos]
+    with tqdm(total=sum(frames), desc=desc, unit="frame", file=sys.stderr,
+              disable=args.quiet or make is None) as bar:  # scoring a file takes no time worth a bar
+        done = process_map(work, [(v, preds.get(v.name)) for v in videos], args.jobs,
+                           lambda i, r: bar.update(frames[i]))
+    errors = [e for _, errs, _, _ in done for e in errs]
+    scores = [score for _, _, score, _ in done]
+    if args.predictions is None and args.save_predictions:
+        ps.write_predictions(args.save_predictions, {v.name: pred for v, (pred, _, _, _) in zip(videos, done)})
     total_scores = ps.overall(scores)
     print(ps.table(scores, total_scores, args.mode, args.native_px))
     for e in errors:
         print(f"error: {e}", file=sys.stderr)
     if args.json:
-        out = ps.to_json(scores, total_scores, args.mode, args.native_px, source, errors)
+        out = ps.to_json(scores, total_scores, args.mode, args.native_px, source, errors,
+                         tissue={v.name: t for v, (_, _, _, t) in zip(videos, done)},
+                         presets=_presets(config.path.parent))
         atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
     return 3 if errors else 0
+
+
+def _points_one(item, **kw):
+    """One video of `points` (a worker's unit of work): its predictions, errors, scores, tissue-only scores."""
+    from synthsurg.points.score import video_scores
+
+    video, pred = item
+    return video_scores(video, pred, **kw)
+
+
+def _presets(root: Path) -> dict[str, str]:
+    """CASE/VIDEO -> the preset it was generated with, from a generated dataset's manifest.json ({} otherwise)."""
+    try:
+        manifest = json.loads((root / "manifest.json").read_text(encoding="utf-8"))
+        return {f"{v['case']}/{v['video']}": str(v["preset"]) for v in manifest["videos"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    try:
+        from synthsurg.report.build import build_report
+    except ModuleNotFoundError as e:
+        if e.name not in ("matplotlib", "PIL"):
+            raise
+        raise InputError(f"report needs {e.name} (python3 -m pip install matplotlib)") from None
+
+    page, _ = build_report(args.results, args.out, args.dataset)
+    print(page)
+    return 0
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -221,6 +277,9 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--events", nargs="?", const="", metavar="ANNOTATIONS",
                     help="also break the scores down by event type: events_K.json beside the GT, or the annotations "
                          "folder of the SurgT event annotations (<Subset>/case_C_V_events.json)")
+    ev.add_argument("--jobs", type=_jobs, default=default_jobs(), metavar="N",
+                    help="score N videos at a time, in N processes (default: this machine's cores); the scores are "
+                         "the same for any N")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 
@@ -258,8 +317,19 @@ def main(argv: list[str] | None = None) -> int:
     pt.add_argument("--json", type=Path, help="write the scores as JSON here")
     pt.add_argument("--save-predictions", type=Path, metavar="FILE.npz",
                     help="with --tracker: write its predictions in the --predictions layout")
+    pt.add_argument("--jobs", type=_jobs, default=default_jobs(), metavar="N",
+                    help="track and score N videos at a time, in N processes (default: this machine's cores); the "
+                         "scores are the same for any N")
     pt.add_argument("--quiet", action="store_true", help="no progress bar")
     pt.set_defaults(func=cmd_points)
+
+    rp = sub.add_parser("report", help="an HTML report of result files (evaluate --json, points --json): EAO curves, "
+                        "accuracy-robustness plots, per-case and per-event bars, TAP-Vid curves, a sortable table and, "
+                        "with --dataset, an overlay clip of each tracker's worst video")
+    rp.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
+    rp.add_argument("--out", type=Path, required=True, help="folder for index.html and its img/ (made if missing)")
+    rp.add_argument("--dataset", type=Path, help="the dataset the boxes were scored on: adds the overlay clips")
+    rp.set_defaults(func=cmd_report)
 
     vf = sub.add_parser("verify", help="self-checks of a generated dataset (checksums, GT consistency)")
     vf.add_argument("path", type=Path, help="dataset folder")
