@@ -233,7 +233,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     except ModuleNotFoundError as e:
         if e.name not in ("matplotlib", "PIL"):
             raise
-        raise InputError(f"report needs {e.name} (python3 -m pip install matplotlib)") from None
+        raise InputError(f"report needs {e.name}: pip install 'synthsurg[viz]'") from None
 
     page, _ = build_report(args.results, args.out, args.dataset)
     print(page)
