@@ -357,9 +357,10 @@ class DatasetConfig:
 SUBSETS = ("validation", "test")
 
 
-def _resolve_data_root(config_path: Path, dir_value: str, subdir: str) -> Path:
+def _resolve_data_root(config_path: Path, dir_value: str, subdir: str, probe: str | None = None) -> Path:
     """Where `dir` points: a relative one against the config's folder (then the CWD, as the reference
-    resolves it); an absolute one as it is, unless the config's own folder holds `subdir`.
+    resolves it); an absolute one as it is, unless the config's own folder holds `subdir` (and in it the
+    folder `probe`, the subset's first case, so that a `subdir` such as "." does not always match).
 
     Our writer stores an absolute `dir` so that the reference tool, which resolves it against its own
     working directory, finds the data; a dataset copied or moved with its config.yaml is then found
@@ -369,7 +370,7 @@ def _resolve_data_root(config_path: Path, dir_value: str, subdir: str) -> Path:
     here = config_path.parent
     candidates = [here / d, Path.cwd() / d] if not d.is_absolute() else [here, d]
     for c in candidates:
-        if (c / subdir).is_dir():
+        if (c / subdir / (probe or "")).is_dir():
             return c
     return candidates[0] if not d.is_absolute() else d
 
@@ -444,14 +445,15 @@ def read_config(path: Path) -> DatasetConfig:
         if not isinstance(dir_value, str) or not dir_value or "\0" in dir_value:
             raise InputError(f"{path}: {name}.dir must be a folder path, got {dir_value!r:.80}")
         subdir = need(s, "subdir", f"{name}.")
-        root = _resolve_data_root(path, dir_value, subdir) if is_relative(subdir) else None
-        if root is None or not is_inside(subdir, root):  # checked again where it resolves: links may lead out
-            raise InputError(f"{path}: {name}.subdir {subdir!r:.80} is not a folder inside the data folder")
-        base = root / subdir
         anchors = need(s, "anchors", f"{name}.")
         anchors = {} if _placeholder(anchors) else mapping(anchors, f"{name}.anchors")
         cases = need(s, "cases", f"{name}.")
         cases = {} if _placeholder(cases) else mapping(cases, f"{name}.cases")
+        probe = next((str(k) for k, v in cases.items() if not _placeholder(v) and is_relative(str(k))), None)
+        root = _resolve_data_root(path, dir_value, subdir, probe) if is_relative(subdir) else None
+        if root is None or not is_inside(subdir, root):  # checked again where it resolves: links may lead out
+            raise InputError(f"{path}: {name}.subdir {subdir!r:.80} is not a folder inside the data folder")
+        base = root / subdir
         videos = []
         for case_key, case_videos in cases.items():
             case_id = _id(case_key, path, f"{name}.cases key", "a case folder name")

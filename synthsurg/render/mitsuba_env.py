@@ -106,6 +106,8 @@ def import_mitsuba(variant: str = "auto"):
     if variant == "auto":
         for v in ("cuda_ad_rgb", "llvm_ad_rgb"):
             try:
+                if v == "llvm_ad_rgb":
+                    check_libllvm(v)  # a CUDA library without a working device falls back here
                 mi.set_variant(v)
                 return mi
             except (ImportError, AttributeError, RuntimeError):

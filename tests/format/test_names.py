@@ -71,6 +71,18 @@ def test_config_subdir_inside_is_read(tmp_path, subdir, folder):
     assert test.videos[0].path.resolve() == (tmp_path / folder / "case_1" / "1").resolve()
 
 
+def test_config_subdir_dot_with_an_absolute_dir_elsewhere(tmp_path):
+    """An absolute `dir` holding the case, and a config in another folder: `.` resolves in `dir`, since the
+    config's own folder holds no case_1."""
+    data, conf = tmp_path / "data", tmp_path / "conf"
+    (data / "case_1" / "1").mkdir(parents=True)
+    conf.mkdir()
+    p = conf / "config.yaml"
+    p.write_text(_config(data, subdir=".").read_text())
+    [test] = [s for s in read_config(p).subsets if s.name == "test"]
+    assert test.videos[0].path.resolve() == (data / "case_1" / "1").resolve()
+
+
 @pytest.mark.parametrize("bad", BAD_NAMES)
 @pytest.mark.parametrize("field, kw, what", [
     ("test.cases key", "case", "a case folder name"),

@@ -29,7 +29,8 @@ def _no_llvm_library(tmp_path: Path, name: str) -> str:
 
 def _generate(tmp_path: Path, llvm: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "DRJIT_LIBLLVM_PATH": llvm}
-    return subprocess.run([sys.executable, "-m", "synthsurg", "generate", "--n", "1", "--out", str(tmp_path / "ds")],
+    return subprocess.run([sys.executable, "-m", "synthsurg", "generate", "--n", "1", "--variant", "llvm_ad_rgb",
+                           "--out", str(tmp_path / "ds")],
                           env=env, capture_output=True, text=True, timeout=120, cwd=Path(me.__file__).parents[2])
 
 
