@@ -24,7 +24,7 @@ from pathlib import Path
 from synthsurg.surgt import metrics as m
 from synthsurg.format.surgt import read_config
 from synthsurg.surgt.protocol import KeypointResult, VideoResult, evaluate_video
-from synthsurg.cli import default_jobs
+from synthsurg.parallel import default_jobs
 from synthsurg.surgt.report import dumps, evaluate_subset, summarise, to_json
 from synthsurg.surgt.toy import moving_gt, write_dataset
 from synthsurg.trackers import get_tracker

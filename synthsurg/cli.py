@@ -12,6 +12,7 @@ from pathlib import Path
 
 from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text
+from synthsurg.parallel import default_jobs
 
 
 def _config_path(path: Path) -> Path:
@@ -21,13 +22,6 @@ def _config_path(path: Path) -> Path:
     if not path.is_file():
         raise InputError(f"{path}: file not found (give a dataset folder or its config.yaml)")
     return path
-
-
-def default_jobs() -> int:
-    """The cores this process may run on."""
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def _jobs(value: str) -> int:
@@ -53,9 +47,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     config = read_config(_config_path(args.path))
     factory = get_tracker(args.tracker)
-    subsets = [s for s in config.subsets if (s.name == args.subset if args.subset else s.is_to_evaluate)]
-    if args.subset and not subsets:
-        raise InputError(f"{config.path}: no subset {args.subset!r}")
+    subsets = config.selected(args.subset)
     results = []
     breakdown: dict = {}
     for subset in subsets:
@@ -167,9 +159,7 @@ def cmd_points(args: argparse.Namespace) -> int:
     from synthsurg.points import score as ps
 
     config = read_config(_config_path(args.path))
-    subsets = [s for s in config.subsets if (s.name == args.subset if args.subset else s.is_to_evaluate)]
-    if args.subset and not subsets:
-        raise InputError(f"{config.path}: no subset {args.subset!r}")
+    subsets = config.selected(args.subset)
     entries = [v for s in subsets for v in s.videos]
     if not entries:
         raise InputError(f"{config.path}: no videos to score")
@@ -192,7 +182,7 @@ def cmd_points(args: argparse.Namespace) -> int:
     frames = [v.tracks["occluded_left"].shape[1] for v in videos]
     with tqdm(total=sum(frames), desc=desc, unit="frame", file=sys.stderr,
               disable=args.quiet or make is None) as bar:  # scoring a file takes no time worth a bar
-        done = process_map(work, [(v, preds.get(v.name)) for v in videos], args.jobs,
+        done = process_map(work, [(v, preds.get(v.name)) for v in videos], args.jobs if make else 1,
                            lambda i, r: bar.update(frames[i]))
     errors = [e for _, errs, _, _ in done for e in errs]
     scores = [score for _, _, score, _ in done]

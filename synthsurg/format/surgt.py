@@ -353,6 +353,13 @@ class DatasetConfig:
     results: ResultsConfig
     subsets: tuple[Subset, ...] = field(default_factory=tuple)
 
+    def selected(self, subset: str | None = None) -> list[Subset]:
+        """The subsets a tool scores or exports: the one named `subset`, else every one with is_to_evaluate."""
+        chosen = [s for s in self.subsets if (s.name == subset if subset else s.is_to_evaluate)]
+        if subset and not chosen:
+            raise InputError(f"{self.path}: no subset {subset!r}")
+        return chosen
+
 
 SUBSETS = ("validation", "test")
 

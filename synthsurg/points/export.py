@@ -64,11 +64,8 @@ def load_videos(dataset: Path, subset: str | None = None) -> list[ExportVideo]:
     refused."""
     dataset = Path(dataset)
     config = read_config(dataset / "config.yaml" if dataset.is_dir() else dataset)
-    subsets = [s for s in config.subsets if (s.name == subset if subset else s.is_to_evaluate)]
-    if subset and not subsets:
-        raise InputError(f"{config.path}: no subset {subset!r}")
     videos: list[ExportVideo] = []
-    for s in subsets:
+    for s in config.selected(subset):
         for v in s.videos:
             if not (v.path / "tracks.npz").is_file():
                 raise InputError(f"{v.path}: no tracks.npz; export needs point tracks (make the dataset with "
