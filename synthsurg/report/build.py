@@ -15,6 +15,7 @@ from synthsurg.report.overlay import overlay_clip, worst_video
 from synthsurg.report.results import BoxResult, PointResult, read_results
 
 IMG = "img"  # the folder under --out that holds the figures and clips
+GENERATOR = '<meta name="generator" content="synthsurg report">'  # marks a folder as one this wrote
 
 STYLE = """
 body { font-family: sans-serif; margin: 1.5em auto; max-width: 1200px; color: #222; }
@@ -158,12 +159,23 @@ def overlay_section(results: list[BoxResult], dataset: Path, out: Path) -> tuple
     return "\n".join(parts), marks
 
 
+def _written_here(out: Path) -> bool:
+    """Whether out/index.html is a page this module wrote."""
+    try:
+        return GENERATOR in (out / "index.html").read_text(encoding="utf-8", errors="replace")[:2000]
+    except OSError:
+        return False
+
+
 def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> tuple[Path, dict[str, list[dict]]]:
     """Write out/index.html and out/img/; returns the page and the overlays' marks per tracker."""
     results = read_results([Path(p) for p in paths])
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: --out must be a folder, this is a file")
+    if out.is_dir() and any(out.iterdir()) and not _written_here(out):
+        raise InputError(f"{out}: --out is a folder that holds no synthsurg report: name a new or empty folder "
+                         f"(its files would be overwritten)")
     (out / IMG).mkdir(parents=True, exist_ok=True)
     boxes = [r for r in results if isinstance(r, BoxResult)]
     points = [r for r in results if isinstance(r, PointResult)]
@@ -180,7 +192,7 @@ def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> t
     if dataset is not None and boxes:
         section, marks = overlay_section(boxes, dataset, out)
         body.append(section)
-    page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>synthsurg report</title>'
+    page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">{GENERATOR}<title>synthsurg report</title>'
             f"<style>{STYLE}</style></head>\n<body>\n" + "\n".join(body) + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
     atomic_write_text(out / "index.html", page)
     return out / "index.html", marks

@@ -102,7 +102,9 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     assert main(["report", str(tmp_path / "junk.json"), "--out", str(tmp_path / "r")]) == 2
     assert "junk.json: not a result file" in capsys.readouterr().err
     assert not (tmp_path / "r" / "index.html").exists()
-    assert main(["report", str(old), "--out", str(old)]) == 2  # checked before anything is written
+    before = old.read_text()
+    assert main(["report", str(old), "--out", str(old)]) == 2  # the file is read, and refused, before --out is
+    assert "old.json: schema_version None" in capsys.readouterr().err and old.read_text() == before
 
 
 def test_out_must_be_a_folder_and_the_dataset_must_hold_the_videos(scored, tmp_path, capsys):
@@ -114,6 +116,23 @@ def test_out_must_be_a_folder_and_the_dataset_must_hold_the_videos(scored, tmp_p
     assert main(["report", *map(str, results), "--out", str(tmp_path / "r"), "--dataset", str(other)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no video test/case_" in err and "is --dataset the dataset" in err
+
+
+def test_out_may_not_be_a_folder_synthsurg_did_not_write(scored, tmp_path, capsys):
+    _, results = scored
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "index.html").write_text("<html>my own page</html>")
+    (mine / "img").mkdir()
+    (mine / "img" / "test_cases.png").write_bytes(b"mine")
+    assert main(["report", *map(str, results), "--out", str(mine)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds no synthsurg report" in err
+    assert (mine / "index.html").read_text() == "<html>my own page</html>"
+    assert (mine / "img" / "test_cases.png").read_bytes() == b"mine"
+    (tmp_path / "empty").mkdir()  # an empty folder, and a report written before, may be written (again)
+    assert main(["report", *map(str, results), "--out", str(tmp_path / "empty")]) == 0
+    assert main(["report", *map(str, results), "--out", str(tmp_path / "empty")]) == 0
 
 
 def test_points_results_give_the_tapvid_section(tmp_path):
