@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 
 from synthsurg.errors import InputError
-from synthsurg.format.names import is_within
 from synthsurg.format.rectify import Rectifier
 from synthsurg.format.surgt import read_config
 from synthsurg.format.video import stereo_frames
@@ -85,8 +84,6 @@ def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dic
     if entry is None:
         raise InputError(f"{config.path}: no video {worst.subset}/{worst.case}/{worst.video}, which the result "
                          f"file scores: is --dataset the dataset it was evaluated on?")
-    if not is_within(entry.path, config.path.parent):
-        raise InputError(f"{config.path}: video {worst.case}/{worst.video} lies outside the dataset")
     data = load_video(entry.path)
     info = data.info
     if worst.keypoint >= len(data.gt):
@@ -95,8 +92,10 @@ def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dic
     gt = data.gt[worst.keypoint]
     a = worst.anchor
     first, n = a["first_frame"], len(a["box_left"])
-    marks = {a[k]: name for k, name in (("fail_3d_frame", "3D failure"), ("fail_2d_frame", "2D failure"))
-             if a.get(k) is not None}
+    marks: dict[int, list[str]] = {}  # frame -> the failures on it (2D and 3D may fail on the same frame)
+    for k, name in (("fail_2d_frame", "2D failure"), ("fail_3d_frame", "3D failure")):
+        if a[k] is not None:
+            marks.setdefault(a[k], []).append(name)
     frames_wanted = range(a["init_frame"], first + n)
     step = max(1, -(-len(frames_wanted) // MAX_FRAMES))
     keep = {f for f in frames_wanted if (f - frames_wanted.start) % step == 0} | set(marks)
@@ -125,7 +124,7 @@ def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dic
         text = f"{label}  frame {f}" + ("  init" if f == a["init_frame"] else "")
         if f in marks:
             cv.rectangle(pair, (0, 0), (pair.shape[1] - 1, pair.shape[0] - 1), FAIL_BGR, 8)
-            text += f"  {marks[f].upper()}"
+            text += "  " + " + ".join(marks[f]).upper()
         cv.putText(pair, text, (6, 14), cv.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv.LINE_AA)
         cv.putText(pair, text, (6, 14), cv.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv.LINE_AA)
         images.append(Image.fromarray(pair[..., ::-1]))
@@ -137,4 +136,4 @@ def overlay_clip(dataset: Path, worst: Worst, out: Path, label: str) -> list[dic
     images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0,
                    optimize=False)
     tmp.replace(out)
-    return [{"frame": f, "kind": k} for f, k in sorted(marks.items())]
+    return [{"frame": f, "kind": k} for f, kinds in sorted(marks.items()) for k in kinds]

@@ -1,5 +1,6 @@
 """`python -m synthsurg report`: the page, its overlays, bad input, and the page in a real browser."""
 
+import dataclasses
 import json
 import os
 import re
@@ -90,6 +91,26 @@ def test_a_failure_frame_is_marked_in_the_overlay(scored, tmp_path):
     assert gif.n_frames == len(frames)
     assert [frames[i] for i, b in enumerate(borders) if b] == [fail]  # a red border on the failure frame only
     assert durations[frames.index(fail)] > durations[0]  # and held longer
+
+
+def test_a_2d_and_a_3d_failure_on_one_frame_are_both_marked(scored, tmp_path):
+    root, (_, drift) = scored
+    worst = worst_video({"test": json.loads(drift.read_text())["test"]})
+    fail = worst.anchor["fail_2d_frame"]
+    both = dataclasses.replace(worst, anchor={**worst.anchor, "fail_3d_frame": fail})
+    marks = overlay_clip(root, both, tmp_path / "clip.gif", "drift")
+    assert marks == [{"frame": fail, "kind": "2D failure"}, {"frame": fail, "kind": "3D failure"}]
+
+
+def test_a_dataset_whose_config_lies_outside_its_videos_folder_gives_overlays(scored, tmp_path):
+    """A config.yaml whose dir names the videos' folder elsewhere is a valid dataset (evaluate reads it)."""
+    root, (_, drift) = scored
+    elsewhere = tmp_path / "configs" / "config.yaml"
+    elsewhere.parent.mkdir()
+    shutil.copy(root / "config.yaml", elsewhere)
+    worst = worst_video({"test": json.loads(drift.read_text())["test"]})
+    assert {"frame": worst.anchor["fail_2d_frame"], "kind": "2D failure"} in overlay_clip(
+        elsewhere, worst, tmp_path / "clip.gif", "drift")
 
 
 def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
