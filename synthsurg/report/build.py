@@ -31,8 +31,20 @@ td.l { text-align: left; } tr.overall td { font-weight: bold; }
 .files td { text-align: left; } .note { font-size: 0.85em; color: #555; }
 """
 
-# Sorting: click a header; numbers sort as numbers, "-" last. The self-check records whether every image
-# loaded and any error, in <body data-images data-errors> (what the browser test reads).
+# The self-check records whether every image loaded and any error, in <body data-images data-errors> (what
+# the browser test reads). Its error listener is in <head>, so that it is there before any <img> can fail.
+HEAD_SCRIPT = """
+var errors = [];
+window.addEventListener("error", function (e) { errors.push(e.message || (e.target && e.target.src) || "error"); }, true);
+window.addEventListener("load", function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
+  document.body.setAttribute("data-images", ok + "/" + imgs.length);
+  document.body.setAttribute("data-errors", String(errors.length));
+});
+"""
+
+# Sorting: click a header; numbers sort as numbers, "-" last.
 SCRIPT = """
 document.querySelectorAll("table.sortable").forEach(function (table) {
   table.querySelectorAll("th").forEach(function (th, col) {
@@ -51,14 +63,6 @@ document.querySelectorAll("table.sortable").forEach(function (table) {
       rows.forEach(function (r) { body.appendChild(r); });
     });
   });
-});
-var errors = [];
-window.addEventListener("error", function (e) { errors.push(e.message || (e.target && e.target.src) || "error"); }, true);
-window.addEventListener("load", function () {
-  var imgs = Array.prototype.slice.call(document.images);
-  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
-  document.body.setAttribute("data-images", ok + "/" + imgs.length);
-  document.body.setAttribute("data-errors", String(errors.length));
 });
 """
 
@@ -193,6 +197,6 @@ def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> t
         section, marks = overlay_section(boxes, dataset, out)
         body.append(section)
     page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">{GENERATOR}<title>synthsurg report</title>'
-            f"<style>{STYLE}</style></head>\n<body>\n" + "\n".join(body) + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
+            f"<style>{STYLE}</style><script>{HEAD_SCRIPT}</script></head>\n<body>\n" + "\n".join(body) + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
     atomic_write_text(out / "index.html", page)
     return out / "index.html", marks

@@ -68,6 +68,8 @@ def test_the_page_has_every_figure_and_the_overlays(scored, tmp_path):
     assert all((tmp_path / "rep" / src).stat().st_size > 0 for src in imgs)
     assert "<th>EAO</th>" in text and "oracle-drift=15" in text
     assert marks["oracle"] == [] and {"frame": 24, "kind": "2D failure"} in marks["oracle-drift=15"]
+    # the self-check listens for errors before the first image can fail (an early error is not missed)
+    assert text.index('addEventListener("error"') < text.index("</head>") < text.index("<img ")
 
 
 def test_a_failure_frame_is_marked_in_the_overlay(scored, tmp_path):
