@@ -6,8 +6,6 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text
 from synthsurg.report import plots
@@ -91,7 +89,6 @@ def _box_cells(s: dict) -> list[str]:
 
 def _figure(fig, out: Path, name: str, caption: str) -> str:
     fig.savefig(out / IMG / f"{name}.png", dpi=96)
-    plt.close(fig)
     return (f'<figure><img src="{IMG}/{html.escape(name)}.png" alt="{html.escape(caption)}">'
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
@@ -197,6 +194,7 @@ def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> t
         section, marks = overlay_section(boxes, dataset, out)
         body.append(section)
     page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">{GENERATOR}<title>synthsurg report</title>'
-            f"<style>{STYLE}</style><script>{HEAD_SCRIPT}</script></head>\n<body>\n" + "\n".join(body) + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
+            f"<style>{STYLE}</style><script>{HEAD_SCRIPT}</script></head>\n<body>\n" + "\n".join(body)
+            + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
     atomic_write_text(out / "index.html", page)
     return out / "index.html", marks

@@ -1,4 +1,7 @@
-"""The report's figures, each a matplotlib Figure (Agg: no display) drawn from result files alone.
+"""The report's figures, each a matplotlib Figure drawn from result files alone.
+
+Figures are made without pyplot, each on its own Agg canvas: importing this changes no process-wide
+matplotlib state (the backend of a program that imports synthsurg.report stays its own).
 
 Box results (`evaluate --json`), per subset, one colour per tracker: the EAO curve, the accuracy-robustness
 plots (2D: Rob 2D against Acc 2D; 3D: Rob 3D against Err 3D), per-case bars, per-event bars. Point results
@@ -11,13 +14,11 @@ import math
 from collections.abc import Sequence
 
 import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from synthsurg.format.events import EVENT_TYPES  # noqa: E402
+from synthsurg.format.events import EVENT_TYPES
 
 EVENT_NAMES = {"i_o": "instrument occl.", "g_o": "gauze occl.", "n_o": "needle/suture occl.", "o_o": "organ occl.",
                "o_f": "out of frame", "f": "fast motion", "d": "deformation", "s": "smoke", "o": "other"}
@@ -25,7 +26,14 @@ Series = Sequence[tuple[str, dict]]  # (tracker label, its subset's numbers), in
 
 
 def colour(i: int):
-    return plt.get_cmap("tab10")(i % 10)
+    return matplotlib.colormaps["tab10"](i % 10)
+
+
+def new_figure(**kw) -> Figure:
+    """A Figure on its own Agg canvas (savefig writes PNG), outside pyplot's figure manager."""
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _num(x) -> float:
@@ -34,10 +42,13 @@ def _num(x) -> float:
 
 def eao_curve(subset: str, series: Series) -> Figure:
     """Expected overlap against sequence length (the merged sub-sequences' per-frame mean), the EAO window
-    N_min..N_max shaded; each tracker's EAO in the legend."""
-    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
+    shaded; each tracker's EAO in the legend. The curve's entry i is the (i + 1)-th frame after the init
+    frame, drawn at length i + 1; the EAO averages entries N_min..N_max - 1 (metrics.eao_score), which
+    are the lengths N_min + 1..N_max: the span covers exactly those."""
+    fig = new_figure(figsize=(7, 3.6), layout="constrained")
+    ax = fig.subplots()
     n_min, n_max = series[0][1]["n_min"], series[0][1]["n_max"]
-    ax.axvspan(n_min, n_max, color="0.9", label=f"EAO window {n_min}..{n_max}")
+    ax.axvspan(n_min + 0.5, n_max + 0.5, color="0.9", label=f"EAO window: lengths {n_min + 1}..{n_max}")
     for i, (label, d) in enumerate(series):
         y = np.array([_num(v) for v in d["eao_curve"]])
         eao = d.get("eao")
@@ -53,8 +64,8 @@ def eao_curve(subset: str, series: Series) -> Figure:
 def _grid(n: int, size: float = 2.7):
     cols = min(n, 4)
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(size * cols + 0.6, size * rows + 0.5), layout="constrained",
-                             squeeze=False)
+    fig = new_figure(figsize=(size * cols + 0.6, size * rows + 0.5), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
     return fig, axes.ravel()[:n]
@@ -116,8 +127,9 @@ def case_bars(subset: str, series: Series) -> Figure:
     """EAO, Rob 2D and Rob 3D per case and overall, one bar per tracker."""
     cases = list(dict.fromkeys(c for _, d in series for c in d["cases"]))
     groups = [*cases, "overall"]
-    fig, axes = plt.subplots(3, 1, figsize=(min(14.0, max(6.0, 0.5 * len(groups) * max(len(series), 1) + 2)), 7),
-                             layout="constrained", sharex=True)
+    width = min(14.0, max(6.0, 0.5 * len(groups) * max(len(series), 1) + 2))
+    fig = new_figure(figsize=(width, 7), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     for ax, key, name in zip(axes, ("eao", "rob_2d", "rob_3d"), ("EAO", "Rob 2D", "Rob 3D")):
         _grouped_bars(ax, groups, series, lambda d, g: (d if g == "overall" else d["cases"].get(g, {})).get(key))
         ax.set_ylabel(name, fontsize=8)
@@ -133,8 +145,9 @@ def event_bars(subset: str, series: Series) -> Figure:
     events = [d.get("events", {}) for _, d in series]
     groups = [t for t in EVENT_TYPES if any(e.get(t, {}).get("n_frames_rob") or e.get(t, {}).get("n_frames_acc")
                                             or e.get(t, {}).get("n_frames_difficult") for e in events)]
-    fig, axes = plt.subplots(2, 1, figsize=(min(14.0, max(6.5, 0.55 * len(groups) * max(len(series), 1) + 2)), 5.6),
-                             layout="constrained", sharex=True)
+    width = min(14.0, max(6.5, 0.55 * len(groups) * max(len(series), 1) + 2))
+    fig = new_figure(figsize=(width, 5.6), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
     for ax, key, name in zip(axes, ("rob_2d", "acc_2d"), ("Rob 2D", "Acc 2D")):
         _grouped_bars(ax, groups, series, lambda d, g: d.get("events", {}).get(g, {}).get(key))
         ax.set_ylabel(f"{name} inside the events", fontsize=8)
@@ -155,7 +168,8 @@ def event_bars(subset: str, series: Series) -> Figure:
 
 def tapvid_curves(series: Series) -> Figure:
     """Per tracker, overall: the share of points within each TAP-Vid threshold, and the Jaccard per threshold."""
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4), layout="constrained")
+    fig = new_figure(figsize=(8, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2)
     for i, (label, d) in enumerate(series):
         thr = d["tapvid_thresholds_px"]
         o = d["overall"]
@@ -187,8 +201,8 @@ def aj_by_group(series: Series) -> Figure:
     by_case = [(label, _mean_by(d, lambda v: v.split("/")[0])) for label, d in series]
     by_preset = [(label, _mean_by(d, lambda v, p=d.get("presets", {}): p.get(v))) for label, d in series]
     has_presets = any(p for _, p in by_preset)
-    fig, axes = plt.subplots(1, 2 if has_presets else 1, figsize=(10 if has_presets else 6, 3.4),
-                             layout="constrained", squeeze=False)
+    fig = new_figure(figsize=(10 if has_presets else 6, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2 if has_presets else 1, squeeze=False)
     for ax, groups_of, name in zip(axes[0], (by_case, by_preset), ("case", "preset")):
         groups = list(dict.fromkeys(g for _, gs in groups_of for g in gs))
         _grouped_bars(ax, groups, [(label, gs) for label, gs in groups_of], lambda gs, g: gs.get(g))
@@ -207,7 +221,9 @@ def tissue_vs_all(series: Series) -> Figure:
         src = d["overall"] if g.endswith("all") else d.get("tissue", {}).get("overall", {})
         return src.get(k)
 
-    fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
+    fig = new_figure(figsize=(7, 3.2), layout="constrained")
+
+    ax = fig.subplots()
     _grouped_bars(ax, groups, series, value)
     ax.set(ylim=(0, 1.05), title="all tracks against tissue-only tracks (overall)")
     ax.legend(fontsize=7)

@@ -1,18 +1,22 @@
 """The report's figures carry the numbers of the result files: checked on the plotted data, not pixels."""
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from synthsurg.report import plots
+from synthsurg.surgt import metrics as m
 
 
 def subset(curve, eao, n_min=2, n_max=4, cases=None, **top):
     return {"eao_curve": curve, "eao": eao, "n_min": n_min, "n_max": n_max, "cases": cases or {}, **top}
 
 
-def test_the_eao_curve_is_the_json_curve_with_its_window_shaded():
+def test_the_eao_curve_is_the_json_curve():
     fig = plots.eao_curve("test", [("a", subset([0.9, 0.8, None, 0.5], 0.65)), ("b", subset([1.0, 0.25], 0.25))])
     ax = fig.axes[0]
     lines = ax.get_lines()
@@ -21,9 +25,39 @@ def test_the_eao_curve_is_the_json_curve_with_its_window_shaded():
     assert list(x) == [1, 2, 3, 4]  # sequence length 1.. (the curve's entry i is length i + 1)
     assert y[0] == 0.9 and y[1] == 0.8 and math.isnan(y[2]) and y[3] == 0.5  # null: no frame there, a gap
     assert list(lines[1].get_data()[1]) == [1.0, 0.25]
+
+
+def test_the_shaded_window_holds_exactly_the_points_the_eao_averages():
+    """The EAO of a curve (metrics.eao_score, the evaluator's own) is the mean of the plotted points inside
+    the span: distinct values, so a span one length off on either side gives another mean."""
+    curve = [0.9, 0.7, 0.4, 0.2, 0.1, 0.05]
+    n_min, n_max = 2, 4
+    eao = m.eao_score([curve], n_min, n_max)
+    fig = plots.eao_curve("test", [("a", subset(curve, eao, n_min, n_max))])
+    ax = fig.axes[0]
+    x, y = ax.get_lines()[0].get_data()
     (span,) = ax.patches
-    assert (span.get_x(), span.get_x() + span.get_width()) == (2, 4)  # N_min..N_max
-    assert "EAO window 2..4" in [t.get_text() for t in ax.get_legend().get_texts()]
+    lo, hi = span.get_x(), span.get_x() + span.get_width()
+    inside = [(xi, yi) for xi, yi in zip(x, y) if lo <= xi <= hi]
+    assert len(inside) == n_max - n_min and np.mean([yi for _, yi in inside]) == pytest.approx(eao)
+    assert all(abs(xi - lo) >= 0.25 and abs(xi - hi) >= 0.25 for xi in x)  # no point on an edge
+    lengths = [int(xi) for xi, _ in inside]
+    assert f"EAO window: lengths {lengths[0]}..{lengths[-1]}" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_importing_the_report_leaves_matplotlib_s_backend_alone(tmp_path):
+    """A program with its own backend imports synthsurg.report, draws and saves a figure: its backend stays,
+    and pyplot is never imported."""
+    code = ("import sys, matplotlib; matplotlib.use('svg'); "
+            "import synthsurg.report.build; from synthsurg.report import plots; "
+            "plots.eao_curve('t', [('a', {'eao_curve': [1.0], 'eao': 1.0, 'n_min': 0, 'n_max': 1, 'cases': {}})])"
+            ".savefig(sys.argv[1]); "
+            "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
+    png = tmp_path / "f.png"
+    run = subprocess.run([sys.executable, "-c", code, str(png)], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).parents[2])
+    assert run.stdout.split() == ["svg", "False"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def case(rob_2d, acc_2d, rob_3d, err_3d, eao=0.5):
