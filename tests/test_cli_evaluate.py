@@ -89,9 +89,9 @@ def test_scores_by_event_type(tmp_path):
         ev = json.loads(out.read_text())["test"]["events"]
         # hidden frames: the holding oracle predicts on all 7, each an excess frame, none a success; no IoU there
         assert ev["i_o"] == {"rob_2d": 0.0, "acc_2d": None, "n_frames_rob": 7, "n_frames_acc": 0,
-                             "n_frames_difficult": 0}
+                             "n_frames_difficult": 0, "n_frames_inside": 7}
         assert ev["d"] == {"rob_2d": 1.0, "acc_2d": 1.0, "n_frames_rob": 10, "n_frames_acc": 10,
-                           "n_frames_difficult": 0}
+                           "n_frames_difficult": 0, "n_frames_inside": 10}
         assert ev["s"]["n_frames_rob"] == 0
 
 
@@ -105,9 +105,35 @@ def test_an_event_type_whose_frames_are_all_difficult_says_so(tmp_path, capsys):
     out = tmp_path / "s.json"
     assert main(["evaluate", str(root), "--tracker", "oracle", "--events", "--json", str(out), "--quiet"]) == 0
     ev = json.loads(out.read_text())["test"]["events"]
-    assert ev["s"] == {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 5}
+    assert ev["s"] == {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 5,
+                       "n_frames_inside": 5}
     printed = capsys.readouterr().out
     assert "s    all 5 frames difficult: outside the protocol's scores" in printed
+    assert "f    no frames inside these events" in printed
+
+
+def test_an_event_whose_frames_are_hidden_or_only_partly_difficult_is_not_called_empty_or_all_difficult(
+        tmp_path, capsys):
+    """Hidden over 20-26 (the oracle gives no box there: no excess frame), difficult over 27-29. i_o over
+    20-26: 7 frames inside, none scored, none difficult; o over 24-29: 3 hidden and 3 difficult; s over
+    27-29: all 3 difficult; an event before the init frame (0) has no frame inside."""
+    gt = moving_gt(40, invisible=range(20, 27), difficult=range(27, 30))
+    root = write_dataset(tmp_path / "ds", {("case_1", "1"): ([gt], [[0]])}, width_px=96)
+    events = {"events": [{"type": "i_o", "start_frame": 20, "end_frame": 26},
+                         {"type": "o", "start_frame": 24, "end_frame": 29},
+                         {"type": "s", "start_frame": 27, "end_frame": 29},
+                         {"type": "f", "start_frame": 0, "end_frame": 0}]}
+    (root / "test/case_1/1/events_0.json").write_text(json.dumps(events))
+    out = tmp_path / "s.json"
+    assert main(["evaluate", str(root), "--tracker", "oracle", "--events", "--json", str(out), "--quiet"]) == 0
+    ev = json.loads(out.read_text())["test"]["events"]
+    got = {t: (ev[t]["n_frames_rob"], ev[t]["n_frames_difficult"], ev[t]["n_frames_inside"])
+           for t in ("i_o", "o", "s", "f")}
+    assert got == {"i_o": (0, 0, 7), "o": (0, 3, 6), "s": (0, 3, 3), "f": (0, 0, 0)}
+    printed = capsys.readouterr().out
+    assert "i_o  no scored frame (0 difficult, 7 not visible or not tracked)" in printed
+    assert "o    no scored frame (3 difficult, 3 not visible or not tracked)" in printed
+    assert "s    all 3 frames difficult: outside the protocol's scores" in printed
     assert "f    no frames inside these events" in printed
 
 

@@ -107,7 +107,8 @@ def box_section(subset: str, series: list[tuple[str, dict]], out: Path) -> str:
         parts.append(_figure(plots.event_bars(subset, series), out, f"{subset}_events",
                              "Rob 2D and Acc 2D over the frames inside each event type's events (every anchor of "
                              "the keypoint the events belong to). 'all difficult': its frames are all difficult, "
-                             "so the protocol scores none of them."))
+                             "so the protocol scores none of them; 'no scored frame': none was scored (some "
+                             "not visible, or no longer tracked)."))
     rows = []
     for label, d in series:
         for case, c in d["cases"].items():

@@ -139,12 +139,23 @@ def case_bars(subset: str, series: Series) -> Figure:
     return fig
 
 
+def _event_note(events: list[dict], g: str) -> str:
+    """What a type with no scored frame (for any tracker) is labelled: all its frames difficult (outside the
+    protocol's scores), or none scored (not visible, or not tracked)."""
+    es = [e.get(g, {}) for e in events]
+    if any(e.get("n_frames_rob") or e.get("n_frames_acc") for e in es):
+        return ""
+    if all(e.get("n_frames_difficult") and e.get("n_frames_difficult") == e.get("n_frames_inside") for e in es):
+        return " (all difficult)"
+    return " (no scored frame)"
+
+
 def event_bars(subset: str, series: Series) -> Figure:
-    """Rob 2D and Acc 2D inside the events of each type that has frames, one bar per tracker; a type whose
-    frames were all difficult (outside the protocol's scores) is named so under its group."""
+    """Rob 2D and Acc 2D inside the events of each type that has frames, one bar per tracker; a type with no
+    scored frame says why under its group (all difficult, or none scored)."""
     events = [d.get("events", {}) for _, d in series]
-    groups = [t for t in EVENT_TYPES if any(e.get(t, {}).get("n_frames_rob") or e.get(t, {}).get("n_frames_acc")
-                                            or e.get(t, {}).get("n_frames_difficult") for e in events)]
+    groups = [t for t in EVENT_TYPES if any(e.get(t, {}).get(k) for e in events for k in
+                                            ("n_frames_rob", "n_frames_acc", "n_frames_difficult", "n_frames_inside"))]
     width = min(14.0, max(6.5, 0.55 * len(groups) * max(len(series), 1) + 2))
     fig = new_figure(figsize=(width, 5.6), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
@@ -152,11 +163,7 @@ def event_bars(subset: str, series: Series) -> Figure:
         _grouped_bars(ax, groups, series, lambda d, g: d.get("events", {}).get(g, {}).get(key))
         ax.set_ylabel(f"{name} inside the events", fontsize=8)
         ax.set_ylim(0, 1.05)
-    labels = []
-    for g in groups:
-        scored = any(e.get(g, {}).get("n_frames_rob") or e.get(g, {}).get("n_frames_acc") for e in events)
-        note = "" if scored else " (all difficult)"
-        labels.append(f"{g}: {EVENT_NAMES.get(g, g)}{note}")
+    labels = [f"{g}: {EVENT_NAMES.get(g, g)}{_event_note(events, g)}" for g in groups]
     axes[1].set_xticks(np.arange(len(groups)), labels, rotation=30, ha="right", fontsize=7)
     _legend_above(fig, axes[0], len(series))
     axes[0].set_title(f"{subset}: by event type", fontsize=10)

@@ -221,36 +221,44 @@ EventMap = dict[tuple[str, str, int], list[dict]]  # (case, video, keypoint) -> 
 def event_breakdown(result: SubsetResult, events: EventMap) -> dict[str, dict]:
     """Scores restricted to the frames inside events of each type (SurgT event annotation layout):
     rob_2d = robust frames / frames in the robustness denominator, acc_2d = mean IoU of the frames in
-    the accuracy, both over every anchor of the keypoint the events belong to."""
-    totals = {t: [0, 0, 0.0, 0, 0] for t in EVENT_TYPES}  # success, counted, iou sum, iou count, difficult
+    the accuracy, both over every anchor of the keypoint the events belong to. n_frames_inside counts, per
+    anchor, the event frames after its init frame that the evaluator read: each is in the denominator,
+    difficult, or neither (not visible, or no longer tracked)."""
+    totals = {t: [0, 0, 0.0, 0, 0, 0] for t in EVENT_TYPES}  # success, counted, iou sum, iou count, difficult, inside
     for v in result.videos:
         for (case, video, k), spans in events.items():
             if (case, video) != (v.case, v.video) or k >= len(v.keypoints):
                 continue
             kp = v.keypoints[k]
             for e in spans:
-                _add_event(totals, kp, e)
+                _add_event(totals, kp, e, v.n_frames_decoded)
     return {t: {"rob_2d": s / c if c else None, "acc_2d": i / n if n else None, "n_frames_rob": c, "n_frames_acc": n,
-                "n_frames_difficult": d}
-            for t, (s, c, i, n, d) in totals.items()}
+                "n_frames_difficult": d, "n_frames_inside": inside}
+            for t, (s, c, i, n, d, inside) in totals.items()}
 
 
 def event_line(kind: str, d: dict) -> str:
-    """One row of the breakdown; a type with no scored frame says whether its frames were all difficult
-    (left out by the protocol, e.g. smoke) or there were none."""
+    """One row of the breakdown; a type with no scored frame says why: its frames were all difficult (left
+    out by the protocol, e.g. smoke), none were scored (how many difficult, how many not visible or not
+    tracked), or there were none."""
+    inside, difficult = d.get("n_frames_inside", 0), d.get("n_frames_difficult", 0)
     if not d["n_frames_rob"] and not d["n_frames_acc"]:
-        why = (f"all {d['n_frames_difficult']} frames difficult: outside the protocol's scores"
-               if d.get("n_frames_difficult") else "no frames inside these events")
+        if not inside:
+            why = "no frames inside these events"
+        elif difficult == inside:
+            why = f"all {difficult} frames difficult: outside the protocol's scores"
+        else:
+            why = f"no scored frame ({difficult} difficult, {inside - difficult} not visible or not tracked)"
         return f"  {kind:<4} {why}"
     rob = "-" if d["rob_2d"] is None else f"{d['rob_2d']:.3f}"
     acc = "-" if d["acc_2d"] is None else f"{d['acc_2d']:.3f}"
-    more = f", {d['n_frames_difficult']} difficult left out" if d.get("n_frames_difficult") else ""
+    more = f", {difficult} difficult left out" if difficult else ""
     return f"  {kind:<4} Rob 2D {rob:>6}  Acc 2D {acc:>6}  ({d['n_frames_rob']} frames{more})"
 
 
-def _add_event(totals: dict, kp, e: dict) -> None:
+def _add_event(totals: dict, kp, e: dict, n_frames: int) -> None:
     frames = range(e["start_frame"], e["end_frame"] + 1)
-    t = totals.setdefault(e["type"], [0, 0, 0.0, 0, 0])
+    t = totals.setdefault(e["type"], [0, 0, 0.0, 0, 0, 0])
     for rec in kp.records:
         t[4] += sum(f in rec.difficult for f in frames)
         t[0] += sum(f in rec.success for f in frames)
@@ -258,6 +266,9 @@ def _add_event(totals: dict, kp, e: dict) -> None:
         ious = [rec.ious[f] for f in frames if f in rec.ious]
         t[2] += sum(ious)
         t[3] += len(ious)
+        if rec.init_frame is not None:  # the frames read after the init frame, and any stepped after the video stopped
+            read = range(max(frames.start, rec.init_frame + 1), min(frames.stop, n_frames))
+            t[5] += len(read) + sum(f not in read and (f in rec.counted or f in rec.difficult) for f in frames)
 
 
 def read_events(subset: Subset, annotations: Path | None = None) -> EventMap:

@@ -91,16 +91,20 @@ def test_case_bars_are_the_case_scores_and_a_missing_score_is_named():
     assert [p.get_height() for p in fig.axes[2].patches] == [0.5, 0.8, 0.25, 0.2]  # Rob 3D
 
 
-def test_event_bars_show_the_scored_types_and_name_the_all_difficult_ones():
-    ev = {"i_o": {"rob_2d": 0.5, "acc_2d": 0.75, "n_frames_rob": 4, "n_frames_acc": 2, "n_frames_difficult": 0},
-          "s": {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 6},
-          "f": {"rob_2d": None, "acc_2d": None, "n_frames_rob": 0, "n_frames_acc": 0, "n_frames_difficult": 0}}
-    fig = plots.event_bars("test", [("a", subset([1.0], 1.0, events=ev))])
+def test_event_bars_show_the_scored_types_and_say_why_the_others_have_no_score():
+    def ev(rob, acc, n_rob, n_acc, difficult, inside):
+        return {"rob_2d": rob, "acc_2d": acc, "n_frames_rob": n_rob, "n_frames_acc": n_acc,
+                "n_frames_difficult": difficult, "n_frames_inside": inside}
+
+    events = {"i_o": ev(0.5, 0.75, 4, 2, 0, 4), "s": ev(None, None, 0, 0, 6, 6), "o": ev(None, None, 0, 0, 2, 5),
+              "d": ev(None, None, 0, 0, 0, 3), "f": ev(None, None, 0, 0, 0, 0)}
+    fig = plots.event_bars("test", [("a", subset([1.0], 1.0, events=events))])
     rob, acc = fig.axes[:2]
-    assert [p.get_height() for p in rob.patches] == [0.5, 0.0]  # i_o, s (f has no frames: left out)
-    assert [p.get_height() for p in acc.patches] == [0.75, 0.0]
+    assert [p.get_height() for p in rob.patches] == [0.5, 0.0, 0.0, 0.0]  # i_o, d, s, o (f: no frames, left out)
+    assert [p.get_height() for p in acc.patches] == [0.75, 0.0, 0.0, 0.0]
     labels = [t.get_text() for t in acc.get_xticklabels()]
-    assert labels == ["i_o: instrument occl.", "s: smoke (all difficult)"]
+    assert labels == ["i_o: instrument occl.", "d: deformation (no scored frame)", "s: smoke (all difficult)",
+                      "o: other (no scored frame)"]
 
 
 def points_result(aj, within, jaccard, videos, presets=None, tissue_aj=None):
