@@ -589,15 +589,17 @@ def to_json(per_video: Sequence[VideoScore], total: Mapping[str, float], mode: s
             source: str, tracker_errors: Sequence[str] = (), tissue: Mapping[str, Mapping[str, float]] | None = None,
             presets: Mapping[str, str] | None = None) -> dict:
     """Every number of the table and each threshold's; with `tissue` (video -> tissue_scores) those and
-    their mean over videos; `presets`: video -> the preset it was generated with (a generated dataset)."""
+    their mean over the videos that have a tissue query (their count: n_videos); `presets`: video -> the preset it was generated with (a generated dataset)."""
     def clean(d):
         return {k: (None if isinstance(v, float) and math.isnan(v) else int(v) if k.startswith("n_") else v)
                 for k, v in d.items()}
 
     out = {"schema_version": SCHEMA_VERSION}
-    if tissue is not None:
+    if tissue is not None:  # the overall: the mean over the videos with a tissue query (the others are all NaN)
+        scored = [d for d in tissue.values() if not all(math.isnan(d[k]) for k in TISSUE_KEYS)]
+        overall = {k: float(np.mean([d[k] for d in scored])) if scored else math.nan for k in TISSUE_KEYS}
         out["tissue"] = {"videos": {n: clean(d) for n, d in tissue.items()},
-                         "overall": clean({k: float(np.mean([d[k] for d in tissue.values()])) for k in TISSUE_KEYS})}
+                         "overall": clean(overall) | {"n_videos": len(scored)}}
     if presets:
         out["presets"] = dict(presets)
     return out | {

@@ -377,3 +377,21 @@ def test_tissue_only_scores_leave_the_tools_tracks_out(tmp_path, mode):
     assert tissue["aj"] == 1.0 and tissue["delta_avg"] == 1.0 and tissue["oa"] == 1.0
     everything = ps.score_video(gt, pred, mode, native_wh_px=(W, H), native_px=True).metrics
     assert everything["delta_avg"] == pytest.approx(0.5)
+
+
+def test_the_tissue_overall_is_the_mean_over_the_videos_with_a_tissue_query(tmp_path):
+    """Video c has tracks on a tool only: its tissue scores are all NaN, and the overall is the mean of a
+    (1.0) and b (0.5) over those two, not NaN."""
+    gt = toy_tracks(12)
+    gt["shape"] = np.full(len(gt["shape"]), 2, np.int8)
+    q = ps.queries(gt["occluded_left"], "first")
+    pred = {"points_left": gt["points_left"][q.track].astype(np.float64), "occluded_left": gt["occluded_left"][q.track]}
+    video = ps.PointsVideo("case_1/3", tmp_path, W, H, "horizontal", tmp_path / "v.mp4", None, Q, gt)
+    tool_only = ps.tissue_scores(video, pred, "first", native_px=True)
+    assert all(math.isnan(v) for v in tool_only.values())
+    tissue = {"a": dict.fromkeys(ps.TISSUE_KEYS, 1.0), "b": dict.fromkeys(ps.TISSUE_KEYS, 0.5), "c": tool_only}
+    out = ps.to_json([], {}, "first", True, "tracker x", tissue=tissue)["tissue"]
+    assert out["overall"]["aj"] == 0.75 and out["overall"]["delta_avg"] == 0.75 and out["overall"]["n_videos"] == 2
+    assert out["videos"]["c"]["aj"] is None
+    none = ps.to_json([], {}, "first", True, "tracker x", tissue={"c": tool_only})["tissue"]["overall"]
+    assert none["aj"] is None and none["n_videos"] == 0
