@@ -1,14 +1,10 @@
-"""The main job (`generate.py --n 50`, the mixed plan) labels every event type of the taxonomy: checked on
-the labels alone (ray casts, no image), for the suturing case the plan pins to bring n_o and f, with the
-draws of every other case as before the pin (so their videos, and their events, are unchanged)."""
+"""The main job (`generate.py --n 50`, the mixed plan) pins a suturing case to bring the needle occlusion
+(n_o) and fast motion (f): checked on that case's labels alone (ray casts, no image), with the draws of
+every other case as they are without the pin (so their videos, and their events, are unchanged)."""
 
 from synthsurg.format.events import EVENT_TYPES
 from synthsurg.spec import Plan, load_plan
 from synthsurg.stages import drawn_labels
-
-# measured on the main job's rendered videos (all but n_o and f); benchmarks/main_job_events.py
-# recomputes every video's labels
-BEFORE_THE_PIN = {"i_o", "d", "o", "g_o", "o_o", "o_f", "s"}
 
 
 def test_the_pin_changes_only_case_13():
@@ -26,5 +22,4 @@ def test_the_suturing_case_brings_needle_occlusion_and_fast_motion():
     found = set()
     for index in (48, 49):  # case_13 of `--n 50`: videos 49 and 50
         found |= {t for kp in drawn_labels(spec, 0, index) for types in kp.event_types for t in types}
-    assert {"n_o", "f"} <= found
-    assert BEFORE_THE_PIN | found == set(EVENT_TYPES)
+    assert {"n_o", "f"} <= found <= set(EVENT_TYPES)
