@@ -6,8 +6,6 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text
 from synthsurg.report import plots
@@ -15,6 +13,7 @@ from synthsurg.report.overlay import overlay_clip, worst_video
 from synthsurg.report.results import BoxResult, PointResult, read_results
 
 IMG = "img"  # the folder under --out that holds the figures and clips
+GENERATOR = '<meta name="generator" content="synthsurg report">'  # marks a folder as one this wrote
 
 STYLE = """
 body { font-family: sans-serif; margin: 1.5em auto; max-width: 1200px; color: #222; }
@@ -30,8 +29,20 @@ td.l { text-align: left; } tr.overall td { font-weight: bold; }
 .files td { text-align: left; } .note { font-size: 0.85em; color: #555; }
 """
 
-# Sorting: click a header; numbers sort as numbers, "-" last. The self-check records whether every image
-# loaded and any error, in <body data-images data-errors> (what the browser test reads).
+# The self-check records whether every image loaded and any error, in <body data-images data-errors> (what
+# the browser test reads). Its error listener is in <head>, so that it is there before any <img> can fail.
+HEAD_SCRIPT = """
+var errors = [];
+window.addEventListener("error", function (e) { errors.push(e.message || (e.target && e.target.src) || "error"); }, true);
+window.addEventListener("load", function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
+  document.body.setAttribute("data-images", ok + "/" + imgs.length);
+  document.body.setAttribute("data-errors", String(errors.length));
+});
+"""
+
+# Sorting: click a header; numbers sort as numbers, "-" last.
 SCRIPT = """
 document.querySelectorAll("table.sortable").forEach(function (table) {
   table.querySelectorAll("th").forEach(function (th, col) {
@@ -50,14 +61,6 @@ document.querySelectorAll("table.sortable").forEach(function (table) {
       rows.forEach(function (r) { body.appendChild(r); });
     });
   });
-});
-var errors = [];
-window.addEventListener("error", function (e) { errors.push(e.message || (e.target && e.target.src) || "error"); }, true);
-window.addEventListener("load", function () {
-  var imgs = Array.prototype.slice.call(document.images);
-  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
-  document.body.setAttribute("data-images", ok + "/" + imgs.length);
-  document.body.setAttribute("data-errors", String(errors.length));
 });
 """
 
@@ -86,7 +89,6 @@ def _box_cells(s: dict) -> list[str]:
 
 def _figure(fig, out: Path, name: str, caption: str) -> str:
     fig.savefig(out / IMG / f"{name}.png", dpi=96)
-    plt.close(fig)
     return (f'<figure><img src="{IMG}/{html.escape(name)}.png" alt="{html.escape(caption)}">'
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
@@ -105,7 +107,8 @@ def box_section(subset: str, series: list[tuple[str, dict]], out: Path) -> str:
         parts.append(_figure(plots.event_bars(subset, series), out, f"{subset}_events",
                              "Rob 2D and Acc 2D over the frames inside each event type's events (every anchor of "
                              "the keypoint the events belong to). 'all difficult': its frames are all difficult, "
-                             "so the protocol scores none of them."))
+                             "so the protocol scores none of them; 'no scored frame': none was scored (some "
+                             "not visible, or no longer tracked)."))
     rows = []
     for label, d in series:
         for case, c in d["cases"].items():
@@ -158,12 +161,23 @@ def overlay_section(results: list[BoxResult], dataset: Path, out: Path) -> tuple
     return "\n".join(parts), marks
 
 
+def _written_here(out: Path) -> bool:
+    """Whether out/index.html is a page this module wrote."""
+    try:
+        return GENERATOR in (out / "index.html").read_text(encoding="utf-8", errors="replace")[:2000]
+    except OSError:
+        return False
+
+
 def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> tuple[Path, dict[str, list[dict]]]:
     """Write out/index.html and out/img/; returns the page and the overlays' marks per tracker."""
     results = read_results([Path(p) for p in paths])
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: --out must be a folder, this is a file")
+    if out.is_dir() and any(out.iterdir()) and not _written_here(out):
+        raise InputError(f"{out}: --out is a folder that holds no synthsurg report: name a new or empty folder "
+                         f"(its files would be overwritten)")
     (out / IMG).mkdir(parents=True, exist_ok=True)
     boxes = [r for r in results if isinstance(r, BoxResult)]
     points = [r for r in results if isinstance(r, PointResult)]
@@ -180,7 +194,8 @@ def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> t
     if dataset is not None and boxes:
         section, marks = overlay_section(boxes, dataset, out)
         body.append(section)
-    page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>synthsurg report</title>'
-            f"<style>{STYLE}</style></head>\n<body>\n" + "\n".join(body) + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
+    page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">{GENERATOR}<title>synthsurg report</title>'
+            f"<style>{STYLE}</style><script>{HEAD_SCRIPT}</script></head>\n<body>\n" + "\n".join(body)
+            + f"\n<script>{SCRIPT}</script>\n</body></html>\n")
     atomic_write_text(out / "index.html", page)
     return out / "index.html", marks

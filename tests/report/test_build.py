@@ -1,5 +1,6 @@
 """`python -m synthsurg report`: the page, its overlays, bad input, and the page in a real browser."""
 
+import dataclasses
 import json
 import os
 import re
@@ -67,6 +68,8 @@ def test_the_page_has_every_figure_and_the_overlays(scored, tmp_path):
     assert all((tmp_path / "rep" / src).stat().st_size > 0 for src in imgs)
     assert "<th>EAO</th>" in text and "oracle-drift=15" in text
     assert marks["oracle"] == [] and {"frame": 24, "kind": "2D failure"} in marks["oracle-drift=15"]
+    # the self-check listens for errors before the first image can fail (an early error is not missed)
+    assert text.index('addEventListener("error"') < text.index("</head>") < text.index("<img ")
 
 
 def test_a_failure_frame_is_marked_in_the_overlay(scored, tmp_path):
@@ -92,6 +95,26 @@ def test_a_failure_frame_is_marked_in_the_overlay(scored, tmp_path):
     assert durations[frames.index(fail)] > durations[0]  # and held longer
 
 
+def test_a_2d_and_a_3d_failure_on_one_frame_are_both_marked(scored, tmp_path):
+    root, (_, drift) = scored
+    worst = worst_video({"test": json.loads(drift.read_text())["test"]})
+    fail = worst.anchor["fail_2d_frame"]
+    both = dataclasses.replace(worst, anchor={**worst.anchor, "fail_3d_frame": fail})
+    marks = overlay_clip(root, both, tmp_path / "clip.gif", "drift")
+    assert marks == [{"frame": fail, "kind": "2D failure"}, {"frame": fail, "kind": "3D failure"}]
+
+
+def test_a_dataset_whose_config_lies_outside_its_videos_folder_gives_overlays(scored, tmp_path):
+    """A config.yaml whose dir names the videos' folder elsewhere is a valid dataset (evaluate reads it)."""
+    root, (_, drift) = scored
+    elsewhere = tmp_path / "configs" / "config.yaml"
+    elsewhere.parent.mkdir()
+    shutil.copy(root / "config.yaml", elsewhere)
+    worst = worst_video({"test": json.loads(drift.read_text())["test"]})
+    assert {"frame": worst.anchor["fail_2d_frame"], "kind": "2D failure"} in overlay_clip(
+        elsewhere, worst, tmp_path / "clip.gif", "drift")
+
+
 def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     old = tmp_path / "old.json"
     old.write_text(json.dumps({"test": {"rob_2d": 1.0, "cases": {}}}))
@@ -102,7 +125,9 @@ def test_bad_result_files_are_one_line_errors(tmp_path, capsys):
     assert main(["report", str(tmp_path / "junk.json"), "--out", str(tmp_path / "r")]) == 2
     assert "junk.json: not a result file" in capsys.readouterr().err
     assert not (tmp_path / "r" / "index.html").exists()
-    assert main(["report", str(old), "--out", str(old)]) == 2  # checked before anything is written
+    before = old.read_text()
+    assert main(["report", str(old), "--out", str(old)]) == 2  # the file is read, and refused, before --out is
+    assert "old.json: schema_version None" in capsys.readouterr().err and old.read_text() == before
 
 
 def test_out_must_be_a_folder_and_the_dataset_must_hold_the_videos(scored, tmp_path, capsys):
@@ -114,6 +139,23 @@ def test_out_must_be_a_folder_and_the_dataset_must_hold_the_videos(scored, tmp_p
     assert main(["report", *map(str, results), "--out", str(tmp_path / "r"), "--dataset", str(other)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no video test/case_" in err and "is --dataset the dataset" in err
+
+
+def test_out_may_not_be_a_folder_synthsurg_did_not_write(scored, tmp_path, capsys):
+    _, results = scored
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "index.html").write_text("<html>my own page</html>")
+    (mine / "img").mkdir()
+    (mine / "img" / "test_cases.png").write_bytes(b"mine")
+    assert main(["report", *map(str, results), "--out", str(mine)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds no synthsurg report" in err
+    assert (mine / "index.html").read_text() == "<html>my own page</html>"
+    assert (mine / "img" / "test_cases.png").read_bytes() == b"mine"
+    (tmp_path / "empty").mkdir()  # an empty folder, and a report written before, may be written (again)
+    assert main(["report", *map(str, results), "--out", str(tmp_path / "empty")]) == 0
+    assert main(["report", *map(str, results), "--out", str(tmp_path / "empty")]) == 0
 
 
 def test_points_results_give_the_tapvid_section(tmp_path):
