@@ -1,6 +1,5 @@
 """Makes docs/preview.png, the README's picture: one small video of each case preset, rendered and previewed
-with `python -m synthsurg preview`, then three of each contact sheet's left views in one PNG (about 10 min on
-2 cores).
+with `python -m synthsurg preview`, then three of each contact sheet's left views in one PNG.
 
     python docs/make_preview.py [--work DIR] [--out docs/preview.png]
 """
@@ -17,12 +16,16 @@ import cv2 as cv
 import numpy as np
 from PIL import Image
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's synthsurg
+from synthsurg.surgt.preview import GREEN, ORANGE, RED  # noqa: E402
+
 # preset -> (view size, the contact sheet's tiles shown: 12 frames spread over the video, two per row)
 SHOWN = {"rigid-cadaver": ("320x256", (0, 6, 11)), "kidney-probe": ("320x256", (3, 6, 7)),
          "nephrectomy-lowres": ("384x216", (0, 6, 7)), "beating-heart": ("320x256", (0, 3, 6)),
          "handheld-abdomen": ("400x160", (4, 6, 9))}
 SHEET_ROWS, TILE_W = 6, 800  # synthsurg.surgt.preview.contact_sheet's defaults: 2 columns of 800 px pairs
-BOX_COLOURS = [0, 200, 0, 255, 165, 0, 230, 0, 0, 255, 255, 255]  # preview's GT colours (RGB), kept exact
+# the palette's exact entries (RGB): preview's GT colours and the label's white
+BOX_COLOURS = [c for bgr in (GREEN, ORANGE, RED, (255, 255, 255)) for c in bgr[::-1]]
 
 
 def row(sheet: np.ndarray, name: str, tiles: tuple[int, ...]) -> np.ndarray:
