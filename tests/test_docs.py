@@ -1,5 +1,5 @@
-"""The README and the documents: every relative link leads to a file of the repository, and none quotes a
-commit hash or a path of a development machine (history belongs in the CHANGELOG, by date)."""
+"""The README, the documents and the examples' READMEs: every relative link leads to a file of the repository,
+and none quotes a commit hash or a path of a development machine (history belongs in the CHANGELOG, by date)."""
 
 import re
 from pathlib import Path
@@ -9,7 +9,8 @@ import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 DOCS = sorted([REPO / "README.md", REPO / "CHANGELOG.md", REPO / "benchmarks" / "README.md",
-               REPO / "benchmarks" / "reference" / "README.md", *(REPO / "docs").glob("*.md")])
+               REPO / "benchmarks" / "reference" / "README.md", *(REPO / "docs").glob("*.md"),
+               *(REPO / "examples").glob("**/*.md")])
 LINK = re.compile(r"\]\(([^)\s]+)\)")  # [text](target) and ![alt](target)
 HASH = re.compile(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b")  # hex with a letter and a digit
 MACHINE = re.compile(r"/work/|\.\./shared/|/tmp/|/root/|/home/")
