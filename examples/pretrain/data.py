@@ -1,10 +1,9 @@
-"""Unlabelled training samples: triplets of same-place crops from three frames of one rendered video.
+"""Frames of a rendered data set, read two ways.
 
-Only the images are read (synthsurg.surgt.loader.iter_video with with_gt=False): rectified left views,
-decoded one video at a time, from which random square regions are cut at the same place in frames
-t, t+a, t+a+b. No ground truth file (gt_*.yaml, gt_exact csv, tracks.npz, dense.npz) is opened, so a
-dataset with them deleted trains the same. The pool is a fixed uint8 tensor: memory is
-n_videos * per_video * 3 crops, about 21 KB a triplet at 48 px.
+`video_folders` and `read_frames_left` open only config.yaml, each video's info.yaml, calibration.yaml and
+video file: what the self-supervised arm sees (no ground truth; tests/examples/test_pretrain.py deletes
+every GT file before it trains). `read_labelled` adds the video's tracks.npz, for the supervised arm and
+for scoring.
 """
 
 from __future__ import annotations
@@ -16,77 +15,49 @@ import cv2 as cv
 import numpy as np
 
 from synthsurg.errors import InputError
-from synthsurg.format.surgt import read_config
-from synthsurg.surgt.loader import iter_video
+from synthsurg.format.rectify import Rectifier
+from synthsurg.format.surgt import read_calibration, read_config, read_info
+from synthsurg.format.tracks import read_tracks
+from synthsurg.format.video import stereo_frames
 
 
-@dataclass(frozen=True)
-class PoolConfig:
-    """How triplets are drawn from each video."""
-
-    crop_px: int = 48  # network input side
-    per_video: int = 16  # triplets per video
-    max_gap_frames: int = 4  # each of the two steps t -> t+a -> t+a+b is 1..this many frames
-    region_min_px: float = 24.0  # side of the image region a crop covers, drawn uniformly in [min, max]
-    region_max_px: float = 72.0
-
-
-def crop_square(image: np.ndarray, centre_xy: tuple[float, float], side_px: float, out_px: int) -> np.ndarray:
-    """The square of `side_px` image pixels centred on `centre_xy`, resampled to out_px x out_px (bilinear;
-    borders replicated). Output pixel j covers image x = cx + (j - (out_px - 1) / 2) * side_px / out_px."""
-    s = side_px / out_px
-    cx, cy = centre_xy
-    m = np.array([[s, 0.0, cx - s * (out_px - 1) / 2], [0.0, s, cy - s * (out_px - 1) / 2]], np.float64)
-    return cv.warpAffine(image, m, (out_px, out_px), flags=cv.INTER_LINEAR | cv.WARP_INVERSE_MAP,
-                         borderMode=cv.BORDER_REPLICATE)
-
-
-def dataset_videos(dataset: Path, max_videos: int | None = None) -> list[Path]:
-    """Video folders of a SurgT-format dataset (every subset), in config order; the first max_videos.
-    A video folder itself (one with info.yaml) is a one-video dataset."""
-    dataset = Path(dataset)
-    if (dataset / "info.yaml").is_file():
-        return [dataset]
-    config = dataset / "config.yaml" if dataset.is_dir() else dataset
-    if not config.is_file():
-        raise InputError(f"{config}: file not found (expected a dataset folder with config.yaml)")
-    videos = [v.path for s in read_config(config).subsets for v in s.videos]
-    if not videos:
-        raise InputError(f"{config}: no videos listed")
-    if max_videos is not None:
-        if max_videos > len(videos):
-            raise InputError(f"{config}: asked for {max_videos} videos, the dataset has {len(videos)}")
-        videos = videos[:max_videos]
-    return videos
-
-
-def video_triplets(folder: Path, rng: np.random.Generator, cfg: PoolConfig, max_frames: int | None = None) -> np.ndarray:
-    """(per_video, 3, crop_px, crop_px, 3) uint8 RGB crops of one video, images only."""
-    frames = []
-    for s in iter_video(folder, with_gt=False):
-        frames.append(s.left[..., ::-1])
-        if max_frames is not None and len(frames) == max_frames:
-            break
-    n = len(frames)
-    if n < 3:
-        raise InputError(f"{folder}: {n} frames decoded, need at least 3")
-    h, w = frames[0].shape[:2]
-    gap = max(1, min(cfg.max_gap_frames, (n - 1) // 2))
-    out = np.empty((cfg.per_video, 3, cfg.crop_px, cfg.crop_px, 3), np.uint8)
-    for k in range(cfg.per_video):
-        a, b = rng.integers(1, gap + 1, size=2)
-        t0 = int(rng.integers(0, n - a - b))
-        side = float(rng.uniform(cfg.region_min_px, min(cfg.region_max_px, 0.9 * min(h, w))))
-        cx = float(rng.uniform(side / 2, w - side / 2))
-        cy = float(rng.uniform(side / 2, h - side / 2))
-        for j, t in enumerate((t0, t0 + a, t0 + a + b)):
-            out[k, j] = crop_square(frames[t], (cx, cy), side, cfg.crop_px)
+def video_folders(dataset: Path) -> list[tuple[str, Path]]:
+    """(CASE/VIDEO, folder) of every video of a data set (its config.yaml), in order."""
+    path = Path(dataset)
+    config = read_config(path / "config.yaml" if path.is_dir() else path)
+    out = [(f"{v.case}/{v.video}", v.path) for s in config.subsets for v in s.videos]
+    if not out:
+        raise InputError(f"{config.path}: no videos")
     return out
 
 
-def build_pool(videos: list[Path], seed: int, cfg: PoolConfig = PoolConfig(),
-               max_frames: int | None = None) -> np.ndarray:
-    """(n_videos * per_video, 3, 3, crop_px, crop_px) uint8 (triplet, frame, RGB channel, y, x)."""
-    rng = np.random.default_rng(seed)
-    pool = np.concatenate([video_triplets(v, rng, cfg, max_frames) for v in videos])
-    return np.ascontiguousarray(pool.transpose(0, 1, 4, 2, 3))
+def read_frames_left(folder: Path) -> np.ndarray:
+    """The rectified left view of a video as uint8 [T, H, W, 3] RGB (info.yaml, calibration.yaml and the
+    video file only)."""
+    folder = Path(folder)
+    info = read_info(folder / "info.yaml")
+    calib = read_calibration(folder / "calibration.yaml")
+    rect = Rectifier.from_calibration(calib, info.width_px, info.height_px)
+    frames = [cv.cvtColor(left, cv.COLOR_BGR2RGB)
+              for left, _ in stereo_frames(folder / info.name_video, info.video_stack, info.width_px, info.height_px, rect)]
+    if not frames:
+        raise InputError(f"{folder / info.name_video}: no frames")
+    return np.stack(frames)
+
+
+@dataclass(frozen=True, eq=False)
+class Labelled:
+    name: str
+    frames: np.ndarray  # uint8 [T, H, W, 3] RGB, rectified left view
+    points: np.ndarray  # float32 [N, T, 2] rectified left pixels
+    occluded: np.ndarray  # bool [N, T]
+    tissue: np.ndarray  # bool [N]: the track lies on tissue (not on a tool)
+
+
+def read_labelled(name: str, folder: Path) -> Labelled:
+    tr = read_tracks(folder)
+    frames = read_frames_left(folder)
+    if tr["occluded_left"].shape[1] != len(frames):
+        raise InputError(f"{Path(folder) / 'tracks.npz'}: {tr['occluded_left'].shape[1]} frames, the video has {len(frames)}")
+    return Labelled(name, frames, tr["points_left"].astype(np.float32), tr["occluded_left"].astype(bool),
+                    tr["shape"] == 0)

@@ -1,10 +1,12 @@
-"""examples/pretrain: unsupervised (UDT-style) training on video alone, and the trained net as a SurgT tracker."""
+"""examples/pretrain: the point-tracking pretraining study (head, statistics, objectives, the smoke study,
+resume, the GT-free self-supervised loader, the checkpoints as a `points` tracker)."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,107 +18,237 @@ from tests.conftest import require
 
 torch = require("torch")
 
-from examples.pretrain.data import PoolConfig, build_pool, dataset_videos  # noqa: E402
-from examples.pretrain.model import DCFConfig, DCFNet, gaussian_label, subpixel_peak_px  # noqa: E402
-from examples.pretrain import train as tr  # noqa: E402
-from synthsurg.errors import InputError  # noqa: E402
-from synthsurg.surgt.loader import iter_video  # noqa: E402
-from synthsurg.surgt.toy import moving_gt, write_dataset  # noqa: E402
+from examples.pretrain import objectives as ob  # noqa: E402
+from examples.pretrain import stats  # noqa: E402
+from examples.pretrain.data import read_frames_left, read_labelled, video_folders  # noqa: E402
+from examples.pretrain.model import (Encoder, HeadConfig, RECEPTIVE_FIELD_PX, STRIDE_PX, head_step,  # noqa: E402
+                                     load_checkpoint, n_parameters, soft_argmax, window_offsets_px)
+from examples.pretrain.study import SMOKE, Study, main  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-N_FRAMES = 24
+CHECKPOINTS = ROOT / "examples" / "pretrain" / "checkpoints"
 
 
-def _toy(root: Path, n_videos: int = 2, shift_px: int = 1) -> Path:
-    """Translating-texture stereo videos, 160x128 (no rendering)."""
-    videos = {("case_1", str(i + 1)): ([moving_gt(N_FRAMES, shift_px)], [[0]]) for i in range(n_videos)}
-    return write_dataset(root, videos, width_px=160, height_px=128, shift_px=shift_px)
+# --------------------------------------------------------------------------------------------------
+# head
+
+
+def test_soft_argmax_of_a_hand_made_window():
+    off = window_offsets_px(1)  # 3x3 cells, row-major (dy, dx) in {-4, 0, 4} px
+    w = np.zeros(9)
+    w[5], w[3], w[1] = 0.5, 0.25, 0.25  # (dx, dy) = (4, 0), (-4, 0), (0, -4)
+    t = 0.1
+    with np.errstate(divide="ignore"):
+        sim = torch.tensor(t * np.log(w), dtype=torch.float32)
+    got = soft_argmax(sim, off, t).numpy()
+    np.testing.assert_allclose(got, [0.5 * 4 - 0.25 * 4, -0.25 * 4], atol=1e-6)  # (1, -1)
+
+
+def test_head_step_finds_a_marked_cell_in_pixel_coordinates():
+    """A one-hot feature at cell (row 5, col 6) is pixel (24, 20); a query of that feature started 5 px
+    away lands there, and its best similarity is 1."""
+    feat = torch.zeros(2, 12, 16)
+    feat[1] = 1.0
+    feat[:, 5, 6] = torch.tensor([1.0, 0.0])
+    q = torch.tensor([[1.0, 0.0]])
+    new, best = head_step(feat, q, torch.tensor([[20.0, 23.0]]), HeadConfig(temperature=0.01, radius_cells=3))
+    np.testing.assert_allclose(new.numpy(), [[24.0, 20.0]], atol=1e-3)
+    assert float(best[0]) == pytest.approx(1.0)
+
+
+def test_encoder_size_stride_and_receptive_field():
+    net = Encoder()
+    assert 90_000 <= n_parameters(net) <= 120_000
+    x = torch.zeros(1, 3, 64, 80)
+    assert net(x).shape == (1, 64, 64 // STRIDE_PX, 80 // STRIDE_PX)
+    # receptive field: a pixel change reaches cell (8, 8) (pixel 32) only within 13 px
+    base = net(x)[0, :, 8, 8]
+    for d, reaches in ((13, True), (14, False)):
+        y = x.clone()
+        y[0, :, 32, 32 + d] = 1.0
+        assert (not torch.allclose(net(y)[0, :, 8, 8], base)) == reaches
+    assert RECEPTIVE_FIELD_PX == 27
+
+
+def test_interior_features_carry_no_position():
+    """The random walk's nodes: shifting the crop by one cell shifts the interior features by one cell,
+    exactly, so a node's place in the crop tells nothing (the identity shortcut is blocked)."""
+    torch.manual_seed(0)
+    net = Encoder().eval()
+    img = torch.rand(1, 3, 100, 100)
+    a = net(img[:, :, :96, :96])[0]
+    b = net(img[:, :, 4:100, 4:100])[0]
+    s = ob.interior_cells(96)
+    inner = slice(s.start + 1, s.stop)
+    shifted = slice(s.start, s.stop - 1)
+    torch.testing.assert_close(a[:, inner, inner], b[:, shifted, shifted], atol=1e-5, rtol=1e-5)
+
+
+def test_random_walk_loss_of_constant_features_is_log_n(monkeypatch):
+    """All nodes alike: every transition is uniform, every round trip too, the loss is log(nodes)."""
+    monkeypatch.setattr(ob, "CRW_EDGE_DROPOUT", 0.0)
+
+    class Constant(torch.nn.Module):
+        def forward(self, x):
+            return torch.ones(x.shape[0], 8, x.shape[2] // 4, x.shape[3] // 4) / math.sqrt(8)
+
+    clips = torch.rand(2, 4, 3, 96, 96)
+    n_nodes = len(range(*ob.interior_cells(96).indices(24))[::2]) ** 2
+    loss = ob.crw_loss(Constant(), clips, np.random.default_rng(0))
+    assert float(loss) == pytest.approx(math.log(n_nodes), rel=1e-5)
+
+
+# --------------------------------------------------------------------------------------------------
+# statistics
+
+
+def test_seed_count_formula():
+    assert stats.seeds_needed(0.02, 0.02) == 16  # ceil(15.7)
+    assert stats.seeds_needed(0.01, 0.02) == 4  # ceil(3.925)
+    assert stats.seeds_needed(0.0) == 1
+    with pytest.raises(ValueError):
+        stats.seeds_needed(0.01, 0.0)
+
+
+def test_bootstrap_of_a_constant_difference_is_exact():
+    rng = np.random.default_rng(1)
+    b = rng.random((3, 50))
+    est, lo, hi = stats.difference(b[:1] + 0.1, b[:1])  # one seed each: only videos resampled
+    assert (est, lo, hi) == pytest.approx((0.1, 0.1, 0.1))
+
+
+def test_bootstrap_ci_of_a_proportion():
+    """Videos scoring 0 or 1, half each, one seed: the mean is 0.5 and the 95 % CI is about
+    0.5 +- 1.96 sqrt(0.25 / V)."""
+    v = 400
+    a = np.array([[0.0, 1.0] * (v // 2)])
+    est, lo, hi = stats.bootstrap([a], lambda x: x)
+    half = 1.96 * math.sqrt(0.25 / v)
+    assert est == pytest.approx(0.5)
+    assert lo == pytest.approx(0.5 - half, abs=0.01) and hi == pytest.approx(0.5 + half, abs=0.01)
+
+
+def test_bootstrap_resamples_seeds_too():
+    """Identical videos, two seeds 0.2 apart: the spread comes from the seeds alone."""
+    a = np.array([[0.4] * 10, [0.6] * 10])
+    est, lo, hi = stats.bootstrap([a], lambda x: x)
+    assert est == pytest.approx(0.5) and lo == pytest.approx(0.4) and hi == pytest.approx(0.6)
+
+
+def test_share_of_the_supervised_gain():
+    r = np.full((1, 20), 0.3)
+    est, lo, hi = stats.share(r + 0.05, r + 0.2, r)
+    assert (est, lo, hi) == pytest.approx((0.25, 0.25, 0.25))
+
+
+# --------------------------------------------------------------------------------------------------
+# the smoke study (what CI runs), resume, the GT-free loader, the checkpoint as a tracker
 
 
 @pytest.fixture(scope="module")
-def toy_dataset(tmp_path_factory) -> Path:
-    return _toy(tmp_path_factory.mktemp("pretrain") / "ds", shift_px=2)
+def smoke(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("study") / "run"
+    assert main(["--out", str(out), "--smoke", "--threads", "1"]) == 0
+    return out
 
 
-@pytest.fixture(scope="module")
-def trained(toy_dataset, tmp_path_factory):
-    """A short deterministic run: (checkpoint path, held-out loss before, after, per-iteration losses)."""
-    torch.set_num_threads(1)
-    videos = dataset_videos(toy_dataset)
-    pool = build_pool(videos, seed=0, cfg=PoolConfig(per_video=24, region_min_px=24, region_max_px=48))
-    held_out = torch.from_numpy(build_pool(videos, seed=1, cfg=PoolConfig(per_video=8))).float() / 255.0
-    cfg = tr.TrainConfig(iters=40, batch=8, lr=3e-3, seed=0)
-
-    def held_out_loss(net):
-        with torch.no_grad():
-            return float(tr.consistency_loss(net, held_out, drop_fraction=0.0))
-
-    torch.manual_seed(cfg.seed)
-    before = held_out_loss(DCFNet(DCFConfig()).eval())  # the same init train() starts from
-    net, losses = tr.train(pool, cfg, log=None)
-    path = tmp_path_factory.mktemp("ckpt") / "udt.pt"
-    from examples.pretrain.model import save_checkpoint
-
-    save_checkpoint(path, net, {"test": True})
-    return path, before, held_out_loss(net), losses
-
-
-def test_label_and_subpixel_peak():
-    g = gaussian_label(48, 2.0, torch.tensor([[3.3, -4.6], [0.0, 0.0]]))
-    assert subpixel_peak_px(g).numpy() == pytest.approx(np.array([[3.3, -4.6], [0.0, 0.0]]), abs=0.05)
+def test_smoke_study_writes_every_output(smoke):
+    r = json.loads((smoke / "results.json").read_text())
+    assert r["commit"] and (smoke / "results.md").is_file()
+    for png in ("scaling", "ablations", "curves"):
+        assert (smoke / f"pretraining_{png}.png").stat().st_size > 1000
+    rows = r["rows"]
+    assert rows["points-oracle"]["aj"][0] == pytest.approx(1.0)
+    for rid in ("points-static", "points-lk", "lk-tuned", "dis", "farneback", "rlof", "identity", "random/train",
+                "supervised/train", "selfsup/train", "selfsup/shift"):
+        assert 0.0 <= rows[rid]["aj"][0] <= 1.0, rid
+    c = r["contrasts"]
+    assert set(c["ablations (feature off - on)"]) == {"image formation", "instruments", "organs", "deformation",
+                                                      "domain randomisation"}
+    lo, hi = c["C2 supervised - random"]["all"][1:]
+    assert lo <= c["C2 supervised - random"]["all"][0] <= hi
+    assert set(r["real_clip_proxies"]) >= {"points-lk", "random", "selfsup", "supervised"}
+    specs = sorted(p.name for p in (smoke / "specs").glob("*.yaml"))
+    assert len(specs) == 5 * len(SMOKE.train_presets)
+    for name, _ in video_folders(smoke / "sets" / "test" / "rigid-cadaver"):
+        assert name
 
 
-def test_loss_goes_down_and_is_deterministic(trained, toy_dataset):
-    _, before, after, losses = trained
-    assert all(math.isfinite(x) for x in losses) and math.isfinite(before) and math.isfinite(after)
-    assert after < 0.9 * before, (before, after)  # on a fixed held-out batch of other crops
-    assert np.mean(losses[-10:]) < np.mean(losses[:10])
-    pool = build_pool(dataset_videos(toy_dataset), seed=0, cfg=PoolConfig(per_video=24, region_min_px=24,
-                                                                           region_max_px=48))
-    _, again = tr.train(pool, tr.TrainConfig(iters=3, batch=8, lr=3e-3, seed=0), log=None)
-    assert again == losses[:3]  # same seed, same numbers
+def test_a_rerun_does_no_work(smoke, capsys):
+    before = (smoke / "results.json").read_text()
+    study = Study(smoke, SMOKE, real_clip=ROOT / "tests" / "format" / "real_clip")
+    study.run()
+    assert study.work_done == 0
+    assert main(["--out", str(smoke), "--smoke", "--threads", "1"]) == 0
+    assert "(0 steps run)" in capsys.readouterr().out
+    assert json.loads((smoke / "results.json").read_text())["rows"] == json.loads(before)["rows"]
 
 
-def test_training_reads_no_ground_truth(tmp_path, capsys):
-    root = _toy(tmp_path / "ds", n_videos=2)
-    removed = 0
-    for pattern in ("gt_*", "tracks.npz", "dense.npz", "*.csv", "events_*.json"):
-        for f in root.rglob(pattern):
-            f.unlink()
-            removed += 1
-    assert removed == 2  # the toy's two gt_rectified_0.yaml
-    with pytest.raises(InputError, match="gt_rectified_0.yaml"):
-        next(iter_video(root / "test" / "case_1" / "1"))  # the GT really is gone
-    out = tmp_path / "udt.pt"
-    assert tr.main([str(root), "--out", str(out), "--iters", "3", "--batch", "4", "--per-video", "4"]) == 0
-    from examples.pretrain.model import load_checkpoint
-
-    assert load_checkpoint(out).config == DCFConfig() and "wrote" in capsys.readouterr().out
+def test_step_runs_once(tmp_path):
+    study = Study(tmp_path, SMOKE)
+    calls = []
+    for _ in range(2):
+        assert study.step("x", lambda: calls.append(1) or {"v": 1})["v"] == 1
+    assert calls == [1] and study.work_done == 1
+    assert not list((tmp_path / "steps").glob("*.tmp"))
 
 
-def test_bad_dataset_path_is_one_line(tmp_path, capsys):
-    assert tr.main([str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.pt"), "--iters", "1"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "file not found" in err and not (tmp_path / "x.pt").exists()
+def test_self_supervised_data_reads_no_ground_truth(smoke, tmp_path):
+    """Every GT file of a training set deleted: the self-supervised loader and a training step still work,
+    the labelled reader does not."""
+    ds = tmp_path / "ds"
+    shutil.copytree(smoke / "sets" / "train" / "rigid-cadaver", ds)
+    gt = [p for p in ds.rglob("*") if p.is_file() and (p.name == "tracks.npz" or p.name.startswith(("gt_", "events_"))
+                                                       or p.name == "dense.npz")]
+    assert any(p.name == "tracks.npz" for p in gt)
+    for p in gt:
+        p.unlink()
+    folders = video_folders(ds)
+    frames = [read_frames_left(f) for _, f in folders]
+    assert frames[0].dtype == np.uint8 and frames[0].shape[1:] == (96, 128, 3)
+    net = Encoder()
+    rng = np.random.default_rng(0)
+    loss = ob.crw_loss(net, ob.crw_batch(frames, rng, 2), rng)
+    loss.backward()
+    assert math.isfinite(float(loss))
+    with pytest.raises(Exception, match="tracks.npz"):
+        read_labelled(*folders[0])
 
 
-def _evaluate(dataset: Path, checkpoint: str, out: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "SYNTHSURG_UDT_CHECKPOINT": checkpoint}
-    return subprocess.run([sys.executable, "-m", "synthsurg", "evaluate", str(dataset), "--tracker",
-                           "examples.pretrain.udt_tracker:UDTTracker", "--json", str(out), "--quiet"],
+def _points_cli(dataset: Path, checkpoint: str, out_json: Path):
+    env = {**os.environ, "SYNTHSURG_POINT_CHECKPOINT": checkpoint, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "synthsurg", "points", str(dataset), "--tracker",
+                           "examples.pretrain.point_tracker:PointTracker", "--json", str(out_json), "--quiet"],
                           cwd=ROOT, env=env, capture_output=True, text=True)
 
 
-def test_tracker_plugs_into_the_evaluator(trained, tmp_path):
-    root = _toy(tmp_path / "ds", n_videos=2, shift_px=1)
-    r = _evaluate(root, str(trained[0]), tmp_path / "s.json")
+def test_checkpoint_scores_through_the_points_cli_as_the_study_does(smoke, tmp_path):
+    """The streaming tracker of `points --tracker` gives the study's own (batched) scores of that video."""
+    ckpt = smoke / "models" / "supervised-train-s0.pt"
+    dataset = smoke / "sets" / "test" / "rigid-cadaver"
+    r = _points_cli(dataset, str(ckpt), tmp_path / "s.json")
     assert r.returncode == 0, r.stderr
-    d = json.loads((tmp_path / "s.json").read_text())["test"]
-    assert set(d["cases"]["case_1"]["videos"]) == {"1", "2"}
-    assert d["rob_2d"] > 0.9 and d["acc_2d"] > 0.6 and d["eao"] > 0.5, d  # 1 px/frame on strong texture
+    got = json.loads((tmp_path / "s.json").read_text())
+    study = json.loads((smoke / "steps" / "score-supervised-train-s0.json").read_text())["test"]
+    for video, m in got["videos"].items():
+        assert m["aj"] == pytest.approx(study[f"rigid-cadaver/{video}"]["aj"], abs=1e-6)
 
 
-def test_missing_checkpoint_is_one_line_exit_2(tiny_dataset, tmp_path):
-    r = _evaluate(tiny_dataset, str(tmp_path / "none.pt"), tmp_path / "s.json")
-    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
-    assert "none.pt: file not found" in r.stderr
+def test_a_bad_checkpoint_is_one_line_and_exit_2(smoke, tmp_path):
+    dataset = smoke / "sets" / "test" / "rigid-cadaver"
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    for path in (str(tmp_path / "missing.pt"), str(bad)):
+        r = _points_cli(dataset, path, tmp_path / "x.json")
+        assert r.returncode == 2
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and path in lines[0]
+
+
+@pytest.mark.parametrize("arm", ["random", "selfsup", "supervised"])
+def test_shipped_checkpoints_load_and_are_small(arm):
+    path = CHECKPOINTS / f"{arm}.pt"
+    net, head, meta = load_checkpoint(path)
+    assert path.stat().st_size < 400_000
+    assert n_parameters(net) == n_parameters(Encoder()) and meta["arm"] == arm
+    assert 0 < head.temperature and head.radius_cells >= 1

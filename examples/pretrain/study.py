@@ -1,0 +1,393 @@
+"""The pretraining study, one resumable command (docs/pretraining.md):
+
+    python -m examples.pretrain.study --out DIR [--smoke] [--device cpu|cuda] [--variant V]
+
+Every render, training run and score is a step whose output is written atomically under DIR and skipped
+when a rerun finds it, so the command resumes where it stopped; `--report-only` writes the report from
+the steps finished so far. DIR gets commit.txt (the checked-out commit), specs/ (every derived preset
+YAML; each set's spec.yaml lies in its folder), sets/ (the renders), models/, steps/ (one JSON per
+step), results.json, results.md and the plots.
+
+Pre-registered contrasts (on the test set's per-video AJ; 95 % hierarchical-bootstrap CIs over videos
+and seeds; a gain is claimed only where the CI excludes 0):
+  C1  self-supervised (contrastive random walk) - random init
+  C2  supervised on exact GT tracks - random init (the positive control)
+  share  C1 / C2: the part of the supervised gain that self-supervision recovers
+  C3  domain shift: self-supervised on the generic `default` preset - on the test presets (same video
+      count and budget), on the in-domain test presets and on the hold-out preset
+  scaling  self-supervised at three training-set sizes
+  ablations  self-supervised with one generator feature off (image formation, instruments, organs,
+      deformation, domain randomisation) - with it on (same scenes, same count and budget), on the whole
+      test set and on the hold-out preset
+Seeds: a pilot of PILOT_SEEDS per learned arm measures the between-seed SD sigma of validation AJ; each
+arm then gets n = ceil(15.7 sigma^2 / 0.02^2) seeds (at most --max-seeds).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+TEST_PRESETS = ("rigid-cadaver", "kidney-probe", "nephrectomy-lowres", "handheld-abdomen", "beating-heart")
+HOLDOUT = "beating-heart"
+TRAIN_PRESETS = tuple(p for p in TEST_PRESETS if p != HOLDOUT)
+SHIFT_PRESET = "default"
+ABLATIONS = {  # generator feature -> the spec keys that turn it off
+    "image formation": {"optics": {"vignetting": 0.0, "noise_levels": 0.0, "auto_exposure": False, "smoke": 0.0,
+                                   "interlace": False, "motion_blur_px": 0.0}},
+    "instruments": {"tools": {"passes_per_min": 0}},
+    "organs": {"organs": {"solid": 0, "bowel": 0, "fat": 0, "fascia": 0}},
+    "deformation": {"motion": {"rigid": True}},
+    "domain randomisation": {"organs": {"hue_deg": [-4.0, -4.0], "saturation": [1.0, 1.0], "gloss": [1.3, 1.3],
+                                        "vessel_density": [1.0, 1.0]}},
+}
+DELTA_AJ = 0.02
+SEEDS = {"test": 100, "val": 200, "train": 300, "shift": 400}  # + preset index; disjoint sets
+
+
+@dataclass(frozen=True)
+class Plan:
+    resolution: str = "160x128"
+    frames: int = 120  # test and validation clips
+    train_frames: int = 60  # training clips (every training set)
+    tracks: int = 320
+    spp: int = 1
+    test_presets: tuple[str, ...] = TEST_PRESETS
+    train_presets: tuple[str, ...] = TRAIN_PRESETS
+    test_per_preset: int = 8
+    val_per_preset: int = 1
+    train_per_preset: int = 4  # the training pool; smaller sizes are its first videos per preset
+    scaling_per_preset: tuple[int, ...] = (1, 2, 4)
+    ablation_per_preset: int = 2  # the ablation and domain-shift sets, against the pool's first 2 per preset
+    pilot_seeds: int = 2
+    max_seeds: int = 10
+    max_steps: int = 600
+    eval_every: int = 100
+    patience: int = 2
+    batch: int = 4
+    real_pairs: int = 10  # real-clip proxies: stereo pairs used, warped frames
+    real_warp_frames: int = 24
+
+
+SMOKE = Plan(resolution="128x96", frames=8, train_frames=8, tracks=24, test_presets=("rigid-cadaver", HOLDOUT),
+             train_presets=("rigid-cadaver",), test_per_preset=1, val_per_preset=1, train_per_preset=1,
+             scaling_per_preset=(1,), ablation_per_preset=1, pilot_seeds=2, max_seeds=1, max_steps=2,
+             eval_every=1, patience=1, batch=2, real_pairs=2, real_warp_frames=4)
+
+
+def atomic_json(path: Path, data) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True))
+    tmp.replace(path)
+
+
+def log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+class Study:
+    def __init__(self, out: Path, plan: Plan, device: str = "cpu", variant: str | None = None,
+                 real_clip: Path | None = None):
+        self.out, self.plan, self.device, self.variant = Path(out), plan, device, variant
+        self.real_clip = real_clip
+        self.work_done = 0  # steps actually run (not skipped) in this process
+        self._cache: dict = {}
+
+    # -- steps ------------------------------------------------------------------------------------
+    def step(self, name: str, fn):
+        path = self.out / "steps" / f"{name}.json"
+        if path.is_file():
+            return json.loads(path.read_text())
+        log(f"step {name}")
+        t0 = time.perf_counter()
+        result = fn()
+        result["seconds"] = round(time.perf_counter() - t0, 1)
+        atomic_json(path, result)
+        self.work_done += 1
+        return result
+
+    # -- renders ----------------------------------------------------------------------------------
+    def spec_yaml(self, preset: str, ablation: str | None) -> str:
+        """A preset name, or the path of a derived YAML (in DIR/specs/) with one feature off."""
+        if ablation is None:
+            return preset
+        import yaml
+
+        path = self.out / "specs" / f"{preset}--no-{ablation.replace(' ', '-')}.yaml"
+        if not path.is_file():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            body = {"mix": [preset], **ABLATIONS[ablation]}
+            tmp = path.with_name(path.name + ".tmp")
+            tmp.write_text(f"# {preset} with {ablation} off (examples.pretrain.study)\n" + yaml.safe_dump(body))
+            tmp.replace(path)
+        return str(path)
+
+    def render(self, set_name: str, preset: str, seed: int, n: int, ablation: str | None = None,
+               frames: int | None = None) -> Path:
+        """DIR/sets/SET/PRESET: n videos of one preset, rendered by the public CLI into a temporary folder
+        and renamed when complete."""
+        final = self.out / "sets" / set_name / preset
+        if final.is_dir():
+            return final
+        spec = self.spec_yaml(preset, ablation)
+        tmp = final.with_name(f".tmp-{preset}")
+        if tmp.exists():
+            shutil.rmtree(tmp)  # a render this study started and did not finish
+        tmp.parent.mkdir(parents=True, exist_ok=True)
+        p = self.plan
+        cmd = [sys.executable, "-m", "synthsurg", "generate", "--n", str(n), "--videos-per-case", "4", "--preset", spec,
+               "--resolution", p.resolution, "--frames", str(frames or p.frames), "--spp", str(p.spp), "--tracks", str(p.tracks),
+               "--seed", str(seed), "--out", str(tmp), "--quiet"]
+        if self.variant:
+            cmd += ["--variant", self.variant]
+        log(f"render {set_name}/{preset} ({n} videos)")
+        t0 = time.perf_counter()
+        subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+        tmp.rename(final)
+        atomic_json(self.out / "steps" / f"render-{set_name}-{preset}.json",
+                    {"command": cmd[1:], "videos": n, "seconds": round(time.perf_counter() - t0, 1)})
+        self.work_done += 1
+        return final
+
+    def set_folders(self, set_name: str) -> list[tuple[str, Path]]:
+        p = self.plan
+        if set_name in ("test", "val"):
+            presets, n = p.test_presets, p.test_per_preset if set_name == "test" else p.val_per_preset
+            return [(pr, self.render(set_name, pr, SEEDS[set_name] + TEST_PRESETS.index(pr), n)) for pr in presets]
+        if set_name == "train":
+            return [(pr, self.render("train", pr, SEEDS["train"] + TEST_PRESETS.index(pr), p.train_per_preset,
+                                     frames=p.train_frames)) for pr in p.train_presets]
+        if set_name == "shift":
+            n = p.ablation_per_preset * len(p.train_presets)
+            return [(SHIFT_PRESET, self.render("shift", SHIFT_PRESET, SEEDS["shift"], n, frames=p.train_frames))]
+        if set_name.startswith("no-"):
+            abl = set_name[3:].replace("-", " ")
+            return [(pr, self.render(set_name, pr, SEEDS["train"] + TEST_PRESETS.index(pr), p.ablation_per_preset, abl,
+                                     p.train_frames)) for pr in p.train_presets]
+        raise ValueError(set_name)
+
+    def videos(self, set_name: str, per_preset: int | None = None) -> list[tuple[str, Path]]:
+        """(PRESET/CASE/VIDEO, folder) of a set, the first per_preset of each preset's videos."""
+        from examples.pretrain.data import video_folders
+
+        out = []
+        for preset, folder in self.set_folders(set_name):
+            vs = video_folders(folder)
+            out += [(f"{preset}/{n}", f) for n, f in (vs[:per_preset] if per_preset else vs)]
+        return out
+
+    def labelled(self, set_name: str, per_preset: int | None = None):
+        from examples.pretrain.data import read_labelled
+
+        key = ("lab", set_name, per_preset)
+        if key not in self._cache:
+            self._cache[key] = [read_labelled(n, f) for n, f in self.videos(set_name, per_preset)]
+        return self._cache[key]
+
+    def frames_only(self, set_name: str, per_preset: int | None = None):
+        """Left-view frames of a set's videos, read without any ground-truth file (the self-supervised arm)."""
+        from examples.pretrain.data import read_frames_left
+
+        key = ("frames", set_name, per_preset)
+        if key not in self._cache:
+            self._cache[key] = [read_frames_left(f) for _, f in self.videos(set_name, per_preset)]
+        return self._cache[key]
+
+    def points_videos(self, set_name: str):
+        from synthsurg.points.score import load_points_video
+
+        key = ("pv", set_name)
+        if key not in self._cache:
+            self._cache[key] = list(zip(self.labelled(set_name),
+                                        [load_points_video(n, f) for n, f in self.videos(set_name)]))
+        return self._cache[key]
+
+    # -- arms -------------------------------------------------------------------------------------
+    def baseline(self, name: str) -> dict:
+        """A classical or reference row: its parameters tuned on val (mean AJ), then scored on test."""
+        from examples.pretrain import evaluate as ev
+        from examples.pretrain import flow_trackers as ft
+        from examples.pretrain.model import IdentityFeatures
+        from synthsurg.format.tracker import PointTrackerFactory
+        from synthsurg.trackers import get_point_tracker
+        from synthsurg.trackers.points import LKPointTracker
+
+        def run():
+            if name == "identity":
+                net = IdentityFeatures()
+                head, val, _ = ev.tune_head(net, self.labelled("val"))
+                return {"params": asdict(head), "val_aj": val, "test": ev.score_head(net, self.labelled("test"), head)}
+            if name in ("points-static", "points-oracle", "points-lk"):
+                return {"params": {"built-in defaults": True}, "test": ev.score_factory(get_point_tracker(name),
+                                                                                        self.points_videos("test"))}
+            if name == "lk-tuned":
+                grid = [{"win_px": w, "fb_threshold_px": fb} for w in (15, 21, 31) for fb in (0.5, 1.0, 2.0, 4.0)]
+                cls = LKPointTracker
+            else:
+                grid = [{"fb_threshold_px": fb} for fb in (0.5, 1.0, 2.0, 4.0)]
+                cls = {"dis": ft.DISPointTracker, "farneback": ft.FarnebackPointTracker, "rlof": ft.RLOFPointTracker}[name]
+
+            def fac(kw):
+                return PointTrackerFactory(name, lambda l, r, q, ctx: cls(l, r, q, **kw))
+
+            val = {}
+            for lab, pv in self.points_videos("val"):  # video-major, so the flow cache serves every grid point
+                for i, kw in enumerate(grid):
+                    val.setdefault(i, []).append(ev.score_factory(fac(kw), [(lab, pv)])[lab.name]["aj"])
+            best = max(val, key=lambda i: np.mean(val[i]))
+            return {"params": grid[best], "val_aj": float(np.mean(val[best])),
+                    "val_grid": [{**grid[i], "val_aj": float(np.mean(v))} for i, v in val.items()],
+                    "test": ev.score_factory(fac(grid[best]), self.points_videos("test"))}
+
+        return self.step(f"baseline-{name}", run)
+
+    def train_set_data(self, arm: str, train_set: str, per_preset: int | None):
+        return self.labelled(train_set, per_preset) if arm == "supervised" else self.frames_only(train_set, per_preset)
+
+    def learned(self, arm: str, seed: int, train_set: str = "train", per_preset: int | None = None) -> dict:
+        """Train (or, for `random`, only initialise) one encoder, tune its head on val, score it on test."""
+        from examples.pretrain import evaluate as ev
+        from examples.pretrain.model import HeadConfig, load_checkpoint, n_parameters, save_checkpoint
+        from examples.pretrain.train import TrainConfig, init_encoder, train
+
+        if train_set == "train" and per_preset == self.plan.train_per_preset:
+            per_preset = None  # the whole pool
+        tag = f"{arm}-{train_set}{'' if per_preset is None else f'-{per_preset}pp'}-s{seed}"
+        ckpt = self.out / "models" / f"{tag}.pt"
+
+        def fit():
+            p = self.plan
+            if arm == "random":
+                net, curves = init_encoder(seed), {}
+            else:
+                cfg = TrainConfig("supervised" if arm == "supervised" else "crw", seed, batch=p.batch,
+                                  max_steps=p.max_steps, eval_every=p.eval_every, patience=p.patience,
+                                  device=self.device)
+                net, curves = train(cfg, self.train_set_data(arm, train_set, per_preset), self.labelled("val"), log)
+                net = net.cpu()
+            save_checkpoint(ckpt, net, HeadConfig(), {"arm": arm, "seed": seed, "train_set": train_set,
+                                                      "per_preset": per_preset})
+            return {"curves": curves, "n_parameters": n_parameters(net), "checkpoint": ckpt.name,
+                    "train_videos": 0 if arm == "random" else len(self.videos(train_set, per_preset))}
+
+        fitted = self.step(f"train-{tag}", fit)
+
+        def score():
+            net, _, meta = load_checkpoint(ckpt)
+            head, val, _ = ev.tune_head(net, self.labelled("val"))
+            save_checkpoint(ckpt, net, head, meta)
+            return {"head": asdict(head), "val_aj": val, "test": ev.score_head(net, self.labelled("test"), head)}
+
+        scored = self.step(f"score-{tag}", score)
+        return {**fitted, **scored, "tag": tag}
+
+    # -- the whole study --------------------------------------------------------------------------
+    def seeds_for(self, arms_runs: dict[str, list[dict]]) -> tuple[float, int]:
+        from examples.pretrain.stats import seeds_needed
+
+        sds = [float(np.std([r["val_aj"] for r in runs], ddof=1)) for runs in arms_runs.values() if len(runs) > 1]
+        sigma = max(sds) if sds else 0.0
+        return sigma, seeds_needed(sigma, DELTA_AJ)
+
+    def run(self) -> None:
+        p = self.plan
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "commit.txt").write_text(git_commit() + "\n")
+        atomic_json(self.out / "plan.json", asdict(p))
+        self.labelled("test"), self.labelled("val")
+        for b in ("points-static", "points-oracle", "points-lk"):
+            self.baseline(b)
+        arms = ("random", "supervised", "selfsup")
+        main = {arm: [] for arm in arms}
+        for s in range(p.pilot_seeds):  # seed-major: C1 and C2 are complete after each round
+            for arm in arms:
+                main[arm].append(self.learned(arm, s))
+        for b in ("identity", "lk-tuned", "dis", "farneback"):
+            self.baseline(b)
+        if self.real_clip is not None:
+            self.step("real-proxies", lambda: self.real_proxies())
+        sigma, n = self.seeds_for(main)
+        n = min(max(n, p.pilot_seeds), p.max_seeds)
+        log(f"between-seed SD of val AJ {sigma:.4f} -> {n} seeds per arm")
+        seeds = range(n)
+        for k in p.scaling_per_preset:
+            if k != p.train_per_preset:
+                for s in seeds:
+                    self.learned("selfsup", s, per_preset=k)
+        for s in seeds:
+            for abl in ABLATIONS:
+                self.learned("selfsup", s, "no-" + abl.replace(" ", "-"))
+            self.learned("selfsup", s, "shift")
+            self.learned("selfsup", s, per_preset=p.ablation_per_preset)
+        for s in range(p.pilot_seeds, n):
+            for arm in arms:
+                self.learned(arm, s)
+        self.baseline("rlof")
+
+    def real_proxies(self) -> dict:
+        from examples.pretrain.real_proxies import run_proxies
+
+        ckpts = {}
+        for arm in ("random", "supervised", "selfsup"):
+            runs = {f.stem.rpartition("-s")[2]: json.loads(f.read_text())["val_aj"]
+                    for f in (self.out / "steps").glob(f"score-{arm}-train-s*.json")}
+            if runs:
+                ckpts[arm] = self.out / "models" / f"{arm}-train-s{max(runs, key=runs.get)}.pt"
+        return run_proxies(self.real_clip, ckpts, self.plan.real_pairs, self.plan.real_warp_frames)
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
+                               text=True, check=True).stdout.strip()
+        return out.strip() + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m examples.pretrain.study", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, required=True, help="study folder (created; rerun to resume)")
+    ap.add_argument("--smoke", action="store_true", help="every step on tiny data (minutes)")
+    ap.add_argument("--device", default="cpu", help="torch device for training: cpu (default) or cuda")
+    ap.add_argument("--variant", help="Mitsuba variant for the renders (e.g. cuda_ad_rgb), passed to generate")
+    ap.add_argument("--real-clip", type=Path, default=ROOT / "tests" / "format" / "real_clip",
+                    help="real stereo clip folder (video.mp4, calibration.yaml) for the proxies")
+    ap.add_argument("--max-seeds", type=int, help="cap on the seeds per arm (default: the plan's)")
+    ap.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    ap.add_argument("--report-only", action="store_true", help="only write the report from the finished steps")
+    args = ap.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(args.threads)
+    if args.device.startswith("cuda") and not torch.cuda.is_available():
+        print(f"error: --device {args.device}: torch sees no CUDA device", file=sys.stderr)
+        return 2
+    plan = SMOKE if args.smoke else Plan()
+    if args.max_seeds:
+        plan = replace(plan, max_seeds=args.max_seeds)
+    study = Study(args.out, plan, args.device, args.variant, args.real_clip)
+    t0 = time.perf_counter()
+    if not args.report_only:
+        study.run()
+    from examples.pretrain.report import write_report
+
+    write_report(args.out)
+    log(f"done in {time.perf_counter() - t0:.0f} s ({study.work_done} steps run)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
