@@ -141,9 +141,25 @@ def write_report(out: Path) -> dict:
     tmp.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
     tmp.replace(out / "results.json")
     (out / "results.md").write_text(markdown(result))
+    export_checkpoints(out, result)
     if rows:
         plots(result, out)
     return result
+
+
+def export_checkpoints(out: Path, r: dict) -> None:
+    """DIR/checkpoints/{random,selfsup,supervised}.pt: each main arm's seed of the best validation AJ."""
+    import shutil
+
+    for arm in LEARNED:
+        rid = f"{arm}/train"
+        row = (r.get("rows") or {}).get(rid)
+        if not row:
+            continue
+        seeds = sorted(int(f.stem.rpartition("-s")[2]) for f in (out / "steps").glob(f"score-{arm}-train-s*.json"))
+        best = seeds[int(np.argmax(row["val_aj_per_seed"]))]
+        (out / "checkpoints").mkdir(exist_ok=True)
+        shutil.copyfile(out / "models" / f"{arm}-train-s{best}.pt", out / "checkpoints" / f"{arm}.pt")
 
 
 def markdown(r: dict) -> str:

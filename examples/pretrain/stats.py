@@ -44,10 +44,13 @@ def bootstrap(arms: list[np.ndarray], combine, n_boot: int = N_BOOT, seed: int =
     rng = np.random.default_rng(seed)
     vid = rng.integers(0, v, (n_boot, v))
     boots = np.array([_resampled_means(a, vid, rng, n_boot) for a in arms])
-    est = float(combine(*[a.mean() for a in arms]))
     with np.errstate(divide="ignore", invalid="ignore"):
-        vals = combine(*boots)
-    lo, hi = np.nanpercentile(vals, [2.5, 97.5])
+        est = float(combine(*[a.mean() for a in arms]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vals = np.asarray(combine(*boots), float)
+    if not np.isfinite(vals).any():  # e.g. a ratio whose denominator is always 0
+        return est, math.nan, math.nan
+    lo, hi = np.percentile(vals[np.isfinite(vals)], [2.5, 97.5])
     return est, float(lo), float(hi)
 
 

@@ -26,8 +26,8 @@ arm then gets n = ceil(15.7 sigma^2 / 0.02^2) seeds (at most --max-seeds).
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -66,12 +66,12 @@ class Plan:
     train_presets: tuple[str, ...] = TRAIN_PRESETS
     test_per_preset: int = 8
     val_per_preset: int = 1
-    train_per_preset: int = 4  # the training pool; smaller sizes are its first videos per preset
-    scaling_per_preset: tuple[int, ...] = (1, 2, 4)
+    train_per_preset: int = 3  # the training pool; smaller sizes are its first videos per preset
+    scaling_per_preset: tuple[int, ...] = (1, 2, 3)
     ablation_per_preset: int = 2  # the ablation and domain-shift sets, against the pool's first 2 per preset
     pilot_seeds: int = 2
     max_seeds: int = 10
-    max_steps: int = 600
+    max_steps: int = 500
     eval_every: int = 100
     patience: int = 2
     batch: int = 4
@@ -140,11 +140,19 @@ class Study:
         final = self.out / "sets" / set_name / preset
         if final.is_dir():
             return final
+        final.parent.mkdir(parents=True, exist_ok=True)
+        with open(final.parent / f".{preset}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # another process of this study may be rendering it
+            if not final.is_dir():
+                self._render(final, set_name, preset, seed, n, ablation, frames)
+        return final
+
+    def _render(self, final: Path, set_name: str, preset: str, seed: int, n: int, ablation: str | None,
+                frames: int | None) -> None:
         spec = self.spec_yaml(preset, ablation)
         tmp = final.with_name(f".tmp-{preset}")
         if tmp.exists():
-            shutil.rmtree(tmp)  # a render this study started and did not finish
-        tmp.parent.mkdir(parents=True, exist_ok=True)
+            shutil.rmtree(tmp)  # a render of this study that did not finish
         p = self.plan
         cmd = [sys.executable, "-m", "synthsurg", "generate", "--n", str(n), "--videos-per-case", "4", "--preset", spec,
                "--resolution", p.resolution, "--frames", str(frames or p.frames), "--spp", str(p.spp), "--tracks", str(p.tracks),
@@ -158,7 +166,6 @@ class Study:
         atomic_json(self.out / "steps" / f"render-{set_name}-{preset}.json",
                     {"command": cmd[1:], "videos": n, "seconds": round(time.perf_counter() - t0, 1)})
         self.work_done += 1
-        return final
 
     def set_folders(self, set_name: str) -> list[tuple[str, Path]]:
         p = self.plan
@@ -300,22 +307,30 @@ class Study:
         sigma = max(sds) if sds else 0.0
         return sigma, seeds_needed(sigma, DELTA_AJ)
 
-    def run(self) -> None:
+    def run(self, part: str = "all") -> None:
+        """Every step, most important first. part `selfsup` or `supervised`: only that arm's pilot seeds;
+        `main`: everything else (three processes can share a machine: the steps they run are disjoint, and
+        a set another one is rendering is waited for)."""
         p = self.plan
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "commit.txt").write_text(git_commit() + "\n")
         atomic_json(self.out / "plan.json", asdict(p))
+        if part in ("selfsup", "supervised"):
+            for s in range(p.pilot_seeds):
+                self.learned(part, s)
+            return
         self.labelled("test"), self.labelled("val")
         for b in ("points-static", "points-oracle", "points-lk"):
             self.baseline(b)
-        arms = ("random", "supervised", "selfsup")
+        arms = ("random",) + (("supervised", "selfsup") if part == "all" else ())
         main = {arm: [] for arm in arms}
         for s in range(p.pilot_seeds):  # seed-major: C1 and C2 are complete after each round
             for arm in arms:
                 main[arm].append(self.learned(arm, s))
         for b in ("identity", "lk-tuned", "dis", "farneback"):
             self.baseline(b)
-        if self.real_clip is not None:
+        if self.real_clip is not None and all((self.out / "steps" / f"score-{a}-train-s0.json").is_file()
+                                              for a in ("random", "supervised", "selfsup")):
             self.step("real-proxies", lambda: self.real_proxies())
         sigma, n = self.seeds_for(main)
         n = min(max(n, p.pilot_seeds), p.max_seeds)
@@ -331,7 +346,7 @@ class Study:
             self.learned("selfsup", s, "shift")
             self.learned("selfsup", s, per_preset=p.ablation_per_preset)
         for s in range(p.pilot_seeds, n):
-            for arm in arms:
+            for arm in ("random", "supervised", "selfsup"):
                 self.learned(arm, s)
         self.baseline("rlof")
 
@@ -368,6 +383,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-seeds", type=int, help="cap on the seeds per arm (default: the plan's)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     ap.add_argument("--report-only", action="store_true", help="only write the report from the finished steps")
+    ap.add_argument("--part", choices=("all", "main", "selfsup", "supervised"), default="all",
+                    help="run a share of the steps, for processes at once (selfsup, supervised: that arm's pilot "
+                         "seeds; main: the rest)")
     args = ap.parse_args(argv)
     import torch
 
@@ -381,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
     study = Study(args.out, plan, args.device, args.variant, args.real_clip)
     t0 = time.perf_counter()
     if not args.report_only:
-        study.run()
+        study.run(args.part)
     from examples.pretrain.report import write_report
 
     write_report(args.out)
