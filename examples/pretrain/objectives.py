@@ -135,7 +135,7 @@ def interior_cells(crop_px: int) -> slice:
     return slice(lo, hi + 1)
 
 
-def crw_loss(net, clips: torch.Tensor, rng: np.random.Generator, node_step: int = 2) -> torch.Tensor:
+def crw_loss(net, clips: torch.Tensor, rng: np.random.Generator, node_step: int = 1) -> torch.Tensor:
     """The palindrome random-walk loss of clips [B, L, 3, c, c] (module docstring)."""
     b, length = clips.shape[:2]
     feats = net(clips.flatten(0, 1))  # [B L, C, h, w]

@@ -45,15 +45,21 @@ def test_soft_argmax_of_a_hand_made_window():
 
 
 def test_head_step_finds_a_marked_cell_in_pixel_coordinates():
-    """A one-hot feature at cell (row 5, col 6) is pixel (24, 20); a query of that feature started 5 px
-    away lands there, and its best similarity is 1."""
+    """A one-hot feature at cell (row 5, col 6) is pixel (24, 20); a query of that feature started one
+    cell up and left lands there, and its best similarity is 1; started half a cell off (y 22), the
+    window's samples straddle it (the correlation map is sampled bilinearly at whole-cell offsets from
+    the last position): the best is 0.5, at y 18 and 22 alike, so the soft-argmax ends between them."""
     feat = torch.zeros(2, 12, 16)
     feat[1] = 1.0
     feat[:, 5, 6] = torch.tensor([1.0, 0.0])
     q = torch.tensor([[1.0, 0.0]])
-    new, best = head_step(feat, q, torch.tensor([[20.0, 23.0]]), HeadConfig(temperature=0.01, radius_cells=3))
+    cfg = HeadConfig(temperature=0.01, radius_cells=3)
+    new, best = head_step(feat, q, torch.tensor([[20.0, 16.0]]), cfg)
     np.testing.assert_allclose(new.numpy(), [[24.0, 20.0]], atol=1e-3)
     assert float(best[0]) == pytest.approx(1.0)
+    new, best = head_step(feat, q, torch.tensor([[24.0, 22.0]]), cfg)
+    np.testing.assert_allclose(new.numpy(), [[24.0, 20.0]], atol=1e-3)
+    assert float(best[0]) == pytest.approx(0.5)
 
 
 def test_encoder_size_stride_and_receptive_field():
@@ -93,7 +99,7 @@ def test_random_walk_loss_of_constant_features_is_log_n(monkeypatch):
             return torch.ones(x.shape[0], 8, x.shape[2] // 4, x.shape[3] // 4) / math.sqrt(8)
 
     clips = torch.rand(2, 4, 3, 96, 96)
-    n_nodes = len(range(*ob.interior_cells(96).indices(24))[::2]) ** 2
+    n_nodes = len(range(*ob.interior_cells(96).indices(24))) ** 2  # 17 x 17
     loss = ob.crw_loss(Constant(), clips, np.random.default_rng(0))
     assert float(loss) == pytest.approx(math.log(n_nodes), rel=1e-5)
 
