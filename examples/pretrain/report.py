@@ -81,7 +81,7 @@ def contrast(rows: dict, names: list[str], a: str, b: str, key: str = "aj", subs
     return stats.difference(_matrix(rows[a]["runs"], names, key)[:, cols], _matrix(rows[b]["runs"], names, key)[:, cols])
 
 
-def contrasts(rows: dict, names: list[str], ablation_pp: int | None) -> dict:
+def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
     hold = [i for i, n in enumerate(names) if n.startswith(HOLDOUT_PREFIX)]
     indom = [i for i, n in enumerate(names) if not n.startswith(HOLDOUT_PREFIX)]
     out: dict = {}
@@ -96,8 +96,12 @@ def contrasts(rows: dict, names: list[str], ablation_pp: int | None) -> dict:
         m = [_matrix(rows[k]["runs"], names, "aj") for k in ("selfsup/train", "supervised/train", "random/train")]
         out["share of C2 recovered by C1"] = stats.share(*m)
     out["selfsup - identity features"] = four("selfsup/train", "identity")
+    out["supervised - identity features"] = four("supervised/train", "identity")
+    out["supervised - points-lk (built-in)"] = four("supervised/train", "points-lk")
     out["supervised - LK (tuned)"] = four("supervised/train", "lk-tuned")
-    base = f"selfsup/train/{ablation_pp}pp" if f"selfsup/train/{ablation_pp}pp" in rows else None
+    pp = plan.get("ablation_per_preset")
+    base = "selfsup/train" if pp == plan.get("train_per_preset") else f"selfsup/train/{pp}pp"
+    base = base if base in rows else None  # the pool's slice of the ablation sets' size
     out["C3 shift: default preset - test presets"] = four("selfsup/shift", base) if base else None
     out["ablations (feature off - on)"] = {k.split("/")[1][3:].replace("-", " "): four(k, base)
                                            for k in rows if k.startswith("selfsup/no-") and base}
@@ -120,7 +124,7 @@ def write_report(out: Path) -> dict:
                     "test_videos": names, "delta_aj": 0.02}
     if rows:
         result["rows"] = summarise(rows, names)
-        result["contrasts"] = contrasts(rows, names, (result["plan"] or {}).get("ablation_per_preset"))
+        result["contrasts"] = contrasts(rows, names, result["plan"] or {})
         pilots = {k: [r["val_aj"] for r in rows[k]["runs"]] for k in ("random/train", "supervised/train", "selfsup/train")
                   if k in rows}
         sds = {k: float(np.std(v, ddof=1)) for k, v in pilots.items() if len(v) > 1}
@@ -183,8 +187,9 @@ def markdown(r: dict) -> str:
                     lines.append(f"| {feat} off - on | {_fmt(cc['all'])} | {_fmt(cc['tissue'])} | "
                                  f"{_fmt(cc['in_domain'])} | {_fmt(cc['holdout'])} |")
             elif isinstance(c, dict):
-                lines.append(f"| {name} | {_fmt(c['all'])} | {_fmt(c['tissue'])} | {_fmt(c['in_domain'])} | "
-                             f"{_fmt(c['holdout'])} |")
+                if c["all"] is not None:
+                    lines.append(f"| {name} | {_fmt(c['all'])} | {_fmt(c['tissue'])} | {_fmt(c['in_domain'])} | "
+                                 f"{_fmt(c['holdout'])} |")
             elif c is not None:
                 lines.append(f"| {name} | {_fmt(c)} | | | |")
         if r.get("between_seed_sd_val_aj"):
@@ -192,8 +197,8 @@ def markdown(r: dict) -> str:
                 f"{k.split('/')[0]} {v:.4f}" for k, v in r["between_seed_sd_val_aj"].items())
                 + f"; seeds needed per arm for Δ = 0.02 AJ: {r.get('seeds_needed')}"]
     if "real_clip_proxies" in r:
-        lines += ["", "Real clip proxies (never tuned on): | tracker | warp <δ avg | left→right |Δy| median px | share |Δy| < 1 px |",
-                  "|---|---|---|---|"]
+        lines += ["", "Real clip proxies (never tuned on; a tracker that does not move has |Δy| = 0):", "",
+                  "| tracker | warp <δ avg | left→right median |Δy| px | left→right share |Δy| < 1 px |", "|---|---|---|---|"]
         for k, v in r["real_clip_proxies"].items():
             if isinstance(v, dict):
                 lines.append(f"| {k} | {v['warp_delta_avg']:.3f} | {v['lr_dy_median_px']:.2f} | {v['lr_dy_within_1px']:.3f} |")
