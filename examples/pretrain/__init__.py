@@ -1,1 +1,1 @@
-"""Unsupervised deep tracking (UDT-style) pretrained on synthsurg video: see README.md."""
+"""The point-tracking pretraining study on synthsurg video: see README.md and docs/pretraining.md."""
