@@ -1,8 +1,7 @@
 """Crash-resume, proven: `generate.py` killed with SIGKILL at chosen points (mid frame loop, inside
 write_truth, after the last video folder's rename, just before the manifest), then rerun with the same
 arguments. Right after each kill no folder looks complete that is not, and no manifest exists before every
-video does; after the rerun the dataset passes verify and equals an uninterrupted run (ground truth byte for
-byte, video pixels but for drjit's rare one-level flips).
+video does; after the rerun the dataset passes verify and equals an uninterrupted run byte for byte.
 
 The kills come from a driver script that wraps one function of the generator, where it is looked up, and
 calls SIGKILL on itself at the Nth call; production code has no test hooks.
@@ -161,15 +160,8 @@ def assert_equals_uninterrupted(out: Path, reference: Path) -> None:
     for video in VIDEOS:
         a, b = video_folder(out, video), video_folder(reference, video)
         assert {p.name for p in a.iterdir()} == VIDEO_FILES
-        for name in TRUTH:
+        for name in (*TRUTH, "video.mp4"):
             assert (a / name).read_bytes() == (b / name).read_bytes(), f"{video}/{name}"
-        # the images: drjit's CPU threads may change a rare sample (see test_same_seed_same_bytes) and H.264
-        # spreads it over the following frames: measured 2026-12-17, one pixel of frame 3 off by 0.017 (linear)
-        # in a 6-frame 160x128 video gave 95.9 % equal values and a mean |difference| of 0.13 levels
-        va, vb = (np.stack(list(read_frames(f / "video.mp4"))).astype(np.int16) for f in (a, b))
-        assert va.shape == vb.shape
-        equal, mean = (va == vb).mean(), np.abs(va - vb).mean()
-        assert equal > 0.9 and mean < 0.5, f"{video}: {equal:.4%} of values equal, mean |difference| {mean:.4f}"
 
 
 # (kill point, the name it matches, before/after the real call, at the Nth match, what is final at the kill)

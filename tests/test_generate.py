@@ -72,13 +72,8 @@ def test_same_seed_same_bytes(generated, tmp_path):
              progress=False, n_tracks=64, with_dense=True)
     for a, b in zip(video_folders(generated), video_folders(again)):
         for name in ("gt_rectified_0.yaml", "gt_rectified_1.yaml", "gt_exact_0.csv", "calibration.yaml", "info.yaml",
-                     "events_0.json", "events_1.json", "tracks.npz", "dense.npz"):
+                     "events_0.json", "events_1.json", "tracks.npz", "dense.npz", "video.mp4"):
             assert (a / name).read_bytes() == (b / name).read_bytes(), name
-        # the images: drjit's threads sum a few shading terms in varying order (1 ulp), which flips a rare
-        # pixel (or, at a grazing edge, a rare sample) and H.264 carries it on over the following frames (see
-        # tests/test_crash_resume.py for a measured case); another video differs in nearly every pixel
-        va, vb = (np.stack(list(read_frames(f / "video.mp4"))).astype(np.int16) for f in (a, b))
-        assert va.shape == vb.shape and (va == vb).mean() > 0.9 and np.abs(va - vb).mean() < 0.5
     other = tmp_path / "other"
     generate(tiny_spec(), other, n=1, seed=8, n_keypoints=2, per_case=2, variant="llvm_ad_rgb", progress=False)
     assert (other / "test/case_1/1/calibration.yaml").read_bytes() != (generated / "test/case_1/1/calibration.yaml").read_bytes()

@@ -4,7 +4,7 @@ Mitsuba rebuilds the whole scene's acceleration structure whenever a shape moves
 proportion to its triangles (about 0.4 us each on 2 cores, 27 ms a frame for a 180 x 180 bed), and the
 tissue moves in every frame. Much of the bed lies outside the view all video long (94 % of it for the
 static close scope of beating-heart), so leaving it out of the scene changes no ray cast into a view:
-not the truth's, and not the image's (beyond the few pixels by which two renderers of one scene differ).
+not the truth's, and not the image's.
 
 A face is kept when one of its vertices, where it is in some frame (and sub-frame, with motion blur),
 projects inside either ideal view grown on each side by MARGIN of its larger side. The margin covers the

@@ -85,8 +85,8 @@ def next_exposure(exposure: float, img_srgb8: np.ndarray, spec: OpticsSpec) -> f
     """Auto-exposure: move the exposure towards the one that would give the target mean brightness."""
     if not spec.auto_exposure:
         return exposure
-    # the mean in whole levels: drjit's threads flip a rare pixel by a level between runs, and an exposure
-    # that followed the exact mean would carry such a flip into every later frame
+    # the mean in whole levels: an exposure that followed the exact mean would carry any one-level change of a
+    # pixel into every later frame
     mean = max(round(float(img_srgb8.mean())) / 255, 1e-3)
     # sRGB ~ linear^(1/2.2): a brightness ratio r needs an exposure ratio r^2.2
     wanted = exposure * (spec.exposure_target / mean) ** 2.2

@@ -19,6 +19,7 @@ import numpy as np
 
 from synthsurg.render.cull import faces_in_view
 from synthsurg.render.mitsuba_env import import_mitsuba
+from synthsurg.render.normals import vertex_normals
 from synthsurg.world.charts import rest_points
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
@@ -29,6 +30,7 @@ from synthsurg.world.tools import GAUZE, PART_METALLIC, PART_RGB, PART_ROUGHNESS
 # parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
 TISSUE = "tissue"
 VERTICES = "{shape}.vertex_positions"
+NORMALS = "{shape}.vertex_normals"
 SENSOR_TO_WORLD = "{sensor}.to_world"
 LIGHT_TO_WORLD = "light.to_world"
 # specular roughness (alpha) of the wet film and of dry tissue per organ kind (the bed's: tissue.roughness), before
@@ -87,6 +89,7 @@ class MitsubaRenderer:
         # per part built: (its index, the whole mesh's vertices and faces it holds); a part never in view is left out
         self._parts: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._meshes = {}
+        self._faces: dict[str, np.ndarray] = {}  # each shape's faces (its own vertex indices), for its normals
         for i, part in enumerate(tissue.parts):
             faces = part.first_face + np.flatnonzero(shown[part.faces])
             if not len(faces):
@@ -281,16 +284,19 @@ class MitsubaRenderer:
         return mi.load_dict(bsdf)
 
     def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
+        """A mesh with our own vertex normals (render.normals): Mitsuba's, recomputed whenever the positions
+        change without them, depend on thread timing."""
         mi = self.mi
         mesh = mi.Mesh(name, vertex_count=len(vertices), face_count=len(faces), has_vertex_normals=True,
                        has_vertex_texcoords=uv is not None)
+        self._faces[name] = faces
         p = mi.traverse(mesh)
         p["vertex_positions"] = mi.Float(np.asarray(vertices, np.float32).ravel())
+        p["vertex_normals"] = mi.Float(vertex_normals(vertices, faces).ravel())
         p["faces"] = mi.UInt32(np.asarray(faces, np.uint32).ravel())
         if uv is not None:
             p["vertex_texcoords"] = mi.Float(np.asarray(uv, np.float32).ravel())
         p.update()
-        mesh.recompute_vertex_normals()
         return mesh
 
     def _sensor(self, k: np.ndarray) -> dict:
@@ -315,6 +321,7 @@ class MitsubaRenderer:
         if last is not None and np.array_equal(last, v):
             return
         self.params[VERTICES.format(shape=key)] = self.mi.Float(v.ravel())
+        self.params[NORMALS.format(shape=key)] = self.mi.Float(vertex_normals(v, self._faces[key]).ravel())
         self._uploaded[key] = v
 
     def update(self, state: FrameState) -> None:

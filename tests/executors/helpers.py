@@ -1,18 +1,16 @@
 """What the executor tests share: tiny specs, a plan whose second case cannot be rendered, and the
-comparison of two datasets (ground truth byte for byte, pixels but for drjit's rare one-level flips)."""
+comparison of two datasets (byte for byte)."""
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
 
-import numpy as np
-
-from synthsurg.format.video import read_frames
 from synthsurg.spec import Plan, SceneSpec
 from tests.conftest import tiny_spec
 
-TRUTH = ("gt_rectified_0.yaml", "gt_exact_0.csv", "events_0.json", "calibration.yaml", "info.yaml", "tracks.npz")
+FILES = ("gt_rectified_0.yaml", "gt_exact_0.csv", "events_0.json", "calibration.yaml", "info.yaml", "tracks.npz",
+         "video.mp4")
 
 
 def small_spec(n_frames: int = 5) -> SceneSpec:
@@ -43,11 +41,5 @@ def assert_same_videos(a: Path, b: Path) -> None:
     assert [p.relative_to(a) for p in fa] == [p.relative_to(b) for p in fb]
     for x, y in zip(fa, fb):
         assert sorted(p.name for p in x.iterdir()) == sorted(p.name for p in y.iterdir())
-        for name in TRUTH:
+        for name in FILES:
             assert (x / name).read_bytes() == (y / name).read_bytes(), f"{x.relative_to(a)}/{name}"
-        # drjit's CPU threads sum some shading terms in varying order: a rare pixel one level off (see
-        # tests/test_generate.py test_same_seed_same_bytes)
-        va, vb = (np.stack(list(read_frames(f / "video.mp4"))).astype(np.int16) for f in (x, y))
-        assert va.shape == vb.shape, x
-        equal, mean = (va == vb).mean(), np.abs(va - vb).mean()
-        assert equal > 0.98 and mean < 0.1, f"{x}: {equal:.4%} of values equal, mean |difference| {mean:.4f}"

@@ -51,22 +51,9 @@ def cluster():
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
-    """The local executor's dataset, rendered with one drjit thread like the one-CPU videos it is compared with:
-    drjit's threads sum some shading terms in varying order, and one level flipped in a frame spreads through
-    H.264's inter prediction (measured here: 1 run in 12 at two threads, up to 2% of a 5-frame video's values
-    off by up to 22 levels); one thread renders the same bytes every time (12 of 12)."""
-    from synthsurg.render.mitsuba_env import import_mitsuba
-
-    import_mitsuba("llvm_ad_rgb")  # finds libLLVM before drjit's first import
-    import drjit
-
-    threads = drjit.thread_count()
-    drjit.set_thread_count(1)
-    try:
-        out = tmp_path_factory.mktemp("local") / "ds"
-        generate(small_spec(FRAMES), out, **ARGS)
-    finally:
-        drjit.set_thread_count(threads)
+    """The local executor's dataset, on all of drjit's threads (the Ray workers have one CPU each)."""
+    out = tmp_path_factory.mktemp("local") / "ds"
+    generate(small_spec(FRAMES), out, **ARGS)
     return out
 
 

@@ -54,17 +54,12 @@ def test_culled_and_whole_scenes_show_the_same(wide_world):
         for view in (0, 1):
             o, d = whole.camera_rays(view, px)
             a, b = culled.surface_hits(o, d), whole.surface_hits(o, d)
-            assert np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
-            assert np.allclose(a[0], b[0], rtol=0, atol=1e-4, equal_nan=False)
+            assert np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2]) and np.array_equal(a[0], b[0])
             assert (b[1] == 0).mean() > 0.5  # mostly tissue, and the faces hit are all kept
             assert shown[b[2][b[1] == 0]].all()
             tools_seen += (b[1] > 0).sum()
         for a, b in zip(culled.render(5), whole.render(5)):
-            # the same images: two renderers of the very same scene also differ at a few pixels (4-13 of 20480, by
-            # up to 3e-4 in linear RGB; on 2026-12-18 in some runs by up to 0.0066 at 4 pixels, in others by
-            # nothing over 1e-4), so that much is allowed; a face the cull lost would change many more pixels
-            differ = np.abs(a - b).max(axis=2)
-            assert (differ > 1e-6).mean() < 1e-3 and differ.max() < 0.02
+            assert np.array_equal(a, b)  # the same images
     assert tools_seen > 0  # a tool's triangles map back as before
 
 

@@ -437,3 +437,28 @@ def test_the_keypoint_chooser_reads_the_texel_that_mitsuba_shows():
     si = mi.SurfaceInteraction3f()
     si.uv = mi.Point2f(uv[:, 0], uv[:, 1])
     assert np.array(tex.eval_1(si)) == pytest.approx(texel_values(image, uv))
+
+
+def test_frames_do_not_depend_on_drjit_threads():
+    """Every frame of a moving scene with organs and tools, rendered on one drjit thread and again on eight (more
+    than the cores: their timing then varies most), at 2 spp: the same bytes. (Normals summed with atomic adds
+    across threads differed in their last bits from frame to frame.)"""
+    import drjit as dr
+
+    spec = tiny_spec(tissue={"grid": 160}, organs=ORGANS, video={"n_frames": 5})
+    world, views, _, _ = setup(spec)
+    renderer = MitsubaRenderer(world, views, 2, "llvm_ad_rgb")
+    threads = dr.thread_count()
+    frames = {}
+    try:
+        for n in (1, 8, 8):
+            dr.set_thread_count(n)
+            out = []
+            for f in range(world.n_frames):
+                renderer.update(world.state(f))
+                out.append(np.concatenate(renderer.render(f), axis=1))
+            frames.setdefault(n, []).append(np.stack(out))
+    finally:
+        dr.set_thread_count(threads)
+    assert frames[1][0].mean() > 0.02
+    assert all(np.array_equal(frames[1][0], x) for x in frames[8])
