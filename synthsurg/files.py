@@ -1,7 +1,8 @@
 """Atomic file and folder writes: a file or folder is either absent or complete, never half-written.
 
-Temporary names are unique (tempfile in the target's folder, then os.replace), so two processes
-writing the same target never collide; a killed writer leaves only a `.NAME.*.partial` behind.
+Temporary names are unique (tempfile in the target's folder, then os.replace and an fsync of the folder), so
+two processes writing the same target never collide; a killed writer leaves only a `.NAME.*.partial` behind,
+which the next writer of that target removes (remove_stale).
 """
 
 from __future__ import annotations
@@ -13,6 +14,21 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
+
+
+def fsync_folder(folder: Path) -> None:
+    """Make a rename inside `folder` durable: until its directory entry is on disk, a power cut can undo it."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def replace(src: Path, dst: Path) -> None:
+    """os.replace, then the folder fsynced."""
+    os.replace(src, dst)
+    fsync_folder(Path(dst).parent)
 
 
 def partial_prefix(path: Path) -> str:
@@ -34,7 +50,7 @@ def replacing(path: Path, suffix: str = "") -> Iterator[Path]:
     tmp = temp_file(path, suffix)
     try:
         yield tmp
-        os.replace(tmp, path)
+        replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -59,18 +75,23 @@ def stale_partials(path: Path) -> list[Path]:
                   if p.name[len(prefix):].startswith("partial") or ".partial" in p.name[len(prefix):])
 
 
+def remove_stale(path: Path) -> None:
+    """Remove what killed writers of `path` left (stale_partials)."""
+    for old in stale_partials(path):
+        shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink(missing_ok=True)
+
+
 @contextmanager
 def atomic_folder(final: Path) -> Iterator[Path]:
     """Fill the yielded temporary folder; it is renamed to `final` only if the block succeeds, and
     removed otherwise. Leftovers of killed earlier attempts at `final` are removed first."""
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    for old in stale_partials(final):
-        shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink(missing_ok=True)
+    remove_stale(final)
     tmp = Path(tempfile.mkdtemp(prefix=partial_prefix(final), suffix=".partial", dir=final.parent))
     try:
         yield tmp
-        os.replace(tmp, final)  # atomic; fails if a complete `final` is already there
+        replace(tmp, final)  # atomic; fails if a complete `final` is already there
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

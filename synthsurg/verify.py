@@ -42,8 +42,8 @@ from synthsurg.format.gt_exact import read_exact
 from synthsurg.format.names import checked_relative
 from synthsurg.format.rectify import stereo_rectify
 from synthsurg.format.rules import subsequence_lengths
-from synthsurg.format.surgt import read_config, read_gt
-from synthsurg.surgt.protocol import load_video
+from synthsurg.format.surgt import read_config
+from synthsurg.surgt.protocol import VideoData, load_video
 
 ROW_TOL_PX = 1e-6
 POINT_TOL_MM = 1e-5
@@ -74,8 +74,9 @@ def verify(root: Path) -> list[str]:
     for subset in config.subsets:
         for entry in subset.videos:
             interlaced = bool(specs.get(entry.case, {}).get("optics", {}).get("interlace"))
-            problems += _verify_video(entry.path, f"{entry.case}/{entry.video}", interlaced)
-            problems += _verify_anchors(entry, subset.n_min)
+            data = load_video(entry.path)  # its GT files parsed once, for both checks
+            problems += _verify_video(data, f"{entry.case}/{entry.video}", interlaced)
+            problems += _verify_anchors(entry, data.gt, subset.n_min)
     return problems
 
 
@@ -103,10 +104,9 @@ def read_manifest(path: Path) -> dict[Path, str]:
     return out
 
 
-def _verify_anchors(entry, n_min: int) -> list[str]:
+def _verify_anchors(entry, gts, n_min: int) -> list[str]:
     """Each keypoint of a video has an anchor, and some keypoint's anchor is followed by a clear frame N_min
     frames later, so the video adds to the EAO window (a keypoint that ends sooner still adds to Rob and Acc)."""
-    gts = load_video(entry.path).gt
     out = [f"{entry.case}/{entry.video}: keypoint {k} has no anchor: it cannot be scored"
            for k, anchors in enumerate(entry.anchors) if not anchors]
     longest = [max(subsequence_lengths(gt, a), default=0) for gt, a in zip(gts, entry.anchors)]
@@ -116,13 +116,12 @@ def _verify_anchors(entry, n_min: int) -> list[str]:
     return out
 
 
-def _verify_video(folder: Path, name: str, interlaced: bool) -> list[str]:
-    data = load_video(folder)
+def _verify_video(data: VideoData, name: str, interlaced: bool) -> list[str]:
+    folder = data.path
     q = stereo_rectify(data.calib, data.info.width_px, data.info.height_px).q
     out = []
     hidden: dict[int, dict[str, set[int]]] = {}  # keypoint -> event type -> frames, from the exact reasons
-    for k, gt_name in enumerate(data.info.name_ground_truth):
-        gt = read_gt(folder / gt_name)
+    for k, (gt_name, gt) in enumerate(zip(data.info.name_ground_truth, data.gt)):
         exact = read_exact(folder / f"gt_exact_{k}.csv")
         if len(exact.reasons) != len(gt):
             out.append(f"{name}: keypoint {k}: {len(gt)} GT frames but {len(exact.reasons)} exact rows")
@@ -238,7 +237,7 @@ def _verify_dense(folder: Path, name: str, interlaced: bool) -> list[str]:
             out.append(f"{name}: frame {f}: {kind} {text}")
 
     tracks = read_tracks(folder) if (folder / "tracks.npz").is_file() else None
-    grey = (cv.cvtColor(s.left, cv.COLOR_BGR2GRAY).astype(np.float32) for s in iter_video(folder))
+    grey = (cv.cvtColor(s.left, cv.COLOR_BGR2GRAY).astype(np.float32) for s in iter_video(folder, with_gt=False))
     near_tool = np.ones((2 * TOOL_MARGIN_PX + 1,) * 2, np.uint8)
     with DenseReader(folder) as dense:
         window: list = []  # (image, dense frame, pixels near a tool) of the last three frames

@@ -216,8 +216,9 @@ def test_killed_then_rerun_equals_uninterrupted(where, reference, tmp_path):
     assert {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in kept} == kept
     assert_nothing_looks_complete_that_is_not(out, reference)
     assert_equals_uninterrupted(out, reference)
-    # the rerun removes the temporaries of the videos it redoes; one of a top-level file write that was killed
-    # (manifest.json's here) stays, ignored by the manifest and verify, and never looks like the file
+    # the rerun removes the temporaries of the videos it redoes and of the top-level files a kill left
+    # (manifest.json's, killed before its rename)
     assert not [p for p in (out / "test").rglob("*") if "partial" in p.name], "temporaries left after the rerun"
-    assert {p for p in out.iterdir() if "partial" in p.name} <= top_temporaries
+    assert not [p for p in out.iterdir() if "partial" in p.name], "top-level temporaries left after the rerun"
+    assert top_temporaries or where != "before_manifest_rename"  # the case the line above is for
     assert not [p for p in out.iterdir() if p.name.startswith(DRIVER_FILES)], "the killed driver's lock is left"
