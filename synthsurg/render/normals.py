@@ -12,27 +12,31 @@ from __future__ import annotations
 import numpy as np
 
 
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.sqrt(np.einsum("ij,ij->i", x, x))[:, None]
+
+
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(V, 3) float32 unit normals: per vertex the sum of its faces' unit normals, each weighted by the face's
     angle at the vertex; (1, 0, 0) where no face with an area touches it (Mitsuba's stand-in value)."""
     v = np.asarray(vertices, np.float32)
     faces = np.asarray(faces, np.int64)
-    corners = v[faces]  # (F, 3 corners, 3)
-    n = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    valid = length[:, 0] > 0
-    n = n[valid] / length[valid]
-    corners, faces = corners[valid], faces[valid]
-    total = np.zeros((len(v), 3))
-    for i in range(3):
-        d0 = corners[:, (i + 1) % 3] - corners[:, i]
-        d1 = corners[:, (i + 2) % 3] - corners[:, i]
-        d0 /= np.linalg.norm(d0, axis=1, keepdims=True)
-        d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
-        angle = np.arccos(np.clip(np.einsum("ij,ij->i", d0, d1), -1.0, 1.0))
-        weighted = n * angle[:, None]
-        for axis in range(3):  # bincount adds in input order
-            total[:, axis] += np.bincount(faces[:, i], weighted[:, axis], minlength=len(v))
-    length = np.linalg.norm(total, axis=1, keepdims=True)
+    p0, p1, p2 = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
+    e01, e02, e12 = p1 - p0, p2 - p0, p2 - p1
+    n = np.empty_like(e01)  # e01 x e02, component by component (np.cross is several times slower)
+    n[:, 0] = e01[:, 1] * e02[:, 2] - e01[:, 2] * e02[:, 1]
+    n[:, 1] = e01[:, 2] * e02[:, 0] - e01[:, 0] * e02[:, 2]
+    n[:, 2] = e01[:, 0] * e02[:, 1] - e01[:, 1] * e02[:, 0]
+    area2 = np.einsum("ij,ij->i", n, n)
+    valid = area2 > 0
+    n, faces = n[valid] / np.sqrt(area2[valid])[:, None], faces[valid]
+    u01, u02, u12 = _unit(e01[valid]), _unit(e02[valid]), _unit(e12[valid])
+    # each corner's angle between its two edges, leaving it
+    cosines = (np.einsum("ij,ij->i", u01, u02), -np.einsum("ij,ij->i", u01, u12), np.einsum("ij,ij->i", u02, u12))
+    angle = np.arccos(np.clip(np.concatenate(cosines), -1.0, 1.0))
+    weighted = np.tile(n, (3, 1)) * angle[:, None]
+    corner = faces.T.ravel()  # corner 0 of every face, then corner 1, then 2: bincount adds in this order
+    total = np.stack([np.bincount(corner, weighted[:, axis], minlength=len(v)) for axis in range(3)], axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", total, total))[:, None]
     out = np.divide(total, length, out=np.tile([1.0, 0.0, 0.0], (len(v), 1)), where=length > 0)
     return out.astype(np.float32)

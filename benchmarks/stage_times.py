@@ -1,0 +1,146 @@
+"""Where the main job's time goes: per preset, the time of each stage of rendering a few short videos, in ms
+a frame and as a share of the wall time, and the per-video set-up in seconds.
+
+    python benchmarks/stage_times.py [--presets mixed] [--videos 2] [--frames 30] [--seed 0] [--tracks 0]
+
+Each preset of the mix (scaled down as the mix scales it) renders --videos videos one after another in this
+process, as the local executor does. Stages (exclusive times: a stage's time leaves out the stages timed
+inside it):
+  world build      spec -> world: meshes, textures, charts, the timeline (build_world)
+  scene set-up     the Mitsuba scene: materials and bitmaps, the meshes' upload (MitsubaRenderer())
+  accel update     per frame: vertex and normal upload and the acceleration structure's rebuild (update + sync)
+  render kernel    the frames' render calls, less their kernel compiles
+  kernel compile   drjit's code generation and LLVM compiles wherever they happen (its kernel history)
+  truth rays       ray casts for keypoints, tracks and dense maps (surface_hits)
+  writers          the truth files (write_truth) and, on the encoder's own thread, image formation + x264
+                   (that thread overlaps the render: its time is not part of the wall time's split)
+  other            the rest of the wall time: simulation, labels, keypoint choice
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+STAGES = ("world build", "scene set-up", "accel update", "render kernel", "kernel compile", "truth rays", "writers",
+          "other")
+ENCODER = "encode (own thread)"
+
+
+class Timers:
+    """Exclusive wall time per stage on the main thread, the encoder thread's time apart, and drjit's compile
+    time taken out of whatever stage compiled."""
+
+    def __init__(self, dr):
+        self.dr = dr
+        self.totals: dict[str, float] = defaultdict(float)
+        self._stack: list[list] = []  # [stage, seconds spent in stages timed inside it]
+        self._main = threading.get_ident()
+
+    def _compile_s(self) -> float:
+        return sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in self.dr.kernel_history()) / 1e3
+
+    def wrap(self, owner, name: str, stage: str, sync: bool = False) -> None:
+        real = getattr(owner, name)
+        timers = self
+
+        def timed(*a, **k):
+            if threading.get_ident() != timers._main:
+                t0 = time.perf_counter()
+                try:
+                    return real(*a, **k)
+                finally:
+                    timers.totals[ENCODER] += time.perf_counter() - t0
+            timers._stack.append([stage, 0.0])
+            timers.totals["kernel compile"] += timers._compile_s()  # what ran before belongs to the outer stage
+            t0 = time.perf_counter()
+            try:
+                out = real(*a, **k)
+                if sync:
+                    timers.dr.sync_thread()
+                return out
+            finally:
+                elapsed = time.perf_counter() - t0
+                compiled = timers._compile_s()
+                _, inner = timers._stack.pop()
+                timers.totals["kernel compile"] += compiled
+                timers.totals[stage] += elapsed - inner - compiled
+                if timers._stack:
+                    timers._stack[-1][1] += elapsed
+
+        setattr(owner, name, timed)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--presets", default="mixed", help="a mix preset (each of its presets) or one preset")
+    ap.add_argument("--videos", type=int, default=2)
+    ap.add_argument("--frames", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tracks", type=int, default=0)
+    ap.add_argument("--resolution", help="WxH instead of the mix's sizes")
+    args = ap.parse_args()
+
+    from synthsurg.render.mitsuba_env import import_mitsuba
+
+    import_mitsuba("llvm_ad_rgb")
+    import drjit as dr
+
+    from synthsurg import stages, writers
+    from synthsurg.format import video
+    from synthsurg.pipeline import generate
+    from synthsurg.render import optics, renderer
+    from synthsurg.spec import load_plan
+
+    overrides = {"video.n_frames": args.frames}
+    if args.resolution:
+        w, h = (int(x) for x in args.resolution.split("x"))
+        overrides.update({"video.width_px": w, "video.height_px": h})
+    plan = load_plan(args.presets, overrides)
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    timers = Timers(dr)
+    R = renderer.MitsubaRenderer
+    timers.wrap(stages, "build_world", "world build")
+    timers.wrap(R, "__init__", "scene set-up")
+    timers.wrap(R, "update", "accel update", sync=True)
+    timers.wrap(stages, "render_frame", "render kernel")
+    timers.wrap(R, "surface_hits", "truth rays")
+    timers.wrap(stages, "write_truth", "writers")
+    timers.wrap(optics.Endoscope, "__call__", ENCODER)
+    timers.wrap(video.StereoVideoWriter, "write", ENCODER)
+    assert writers  # the sinks use format.video's writer, wrapped above
+    rows = {}
+    for spec in plan.choices:
+        timers.totals.clear()
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            generate(spec, Path(tmp) / "ds", n=args.videos, seed=args.seed, per_case=args.videos,
+                     variant="llvm_ad_rgb", progress=False, n_tracks=args.tracks)
+            wall = time.perf_counter() - t0
+        t = dict(timers.totals)
+        t["other"] = wall - sum(t.get(s, 0.0) for s in STAGES if s != "other")
+        rows[spec.name] = (wall, t, spec.video.width_px, spec.video.height_px)
+        frames = args.videos * args.frames
+        print(f"{spec.name} ({spec.video.width_px}x{spec.video.height_px}, {spec.video.spp} spp): {wall:.1f} s for "
+              f"{args.videos} x {args.frames} frames; set-up {(t.get('world build', 0) + t.get('scene set-up', 0)) / args.videos:.2f} s a video",
+              flush=True)
+        for s in (*STAGES, ENCODER):
+            print(f"  {s:20s} {1e3 * t.get(s, 0.0) / frames:8.1f} ms/frame  {100 * t.get(s, 0.0) / wall:5.1f} %")
+    names = list(rows)
+    print(f"\nms per frame ({args.videos} videos x {args.frames} frames per preset, presets one after another in one process)")
+    print(f"{'stage':20s}" + "".join(f"{n[:18]:>19s}" for n in names))
+    for s in (*STAGES, ENCODER):
+        print(f"{s:20s}" + "".join(f"{1e3 * rows[n][1].get(s, 0.0) / (args.videos * args.frames):19.1f}" for n in names))
+    print(f"{'wall':20s}" + "".join(f"{1e3 * rows[n][0] / (args.videos * args.frames):19.1f}" for n in names))
+
+
+if __name__ == "__main__":
+    main()
