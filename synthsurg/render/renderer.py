@@ -158,6 +158,8 @@ class MitsubaRenderer:
         self._both = [s.id() for s in self.scene.sensors()].index(BOTH)
         self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i, _, _ in self._parts]
         self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
+        # each shape's registry id, as a hit's shape pointer reads as an integer (0: no shape)
+        self._part_ids, self._tool_ids = ([self._registry_id(p) for p in ptrs] for ptrs in (self._part_ptrs, self._tool_ptrs))
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood_last = np.zeros((0, 0))  # the blood map last uploaded
         self._soak = np.zeros((0, 0))  # and the stain map
@@ -313,6 +315,11 @@ class MitsubaRenderer:
     def _sampler(self) -> dict:
         return {"type": "independent", "sample_count": self.spp}
 
+    def _registry_id(self, ptr) -> int:
+        import drjit as dr
+
+        return int(dr.reinterpret_array(self.mi.UInt32, ptr)[0])
+
     def _upload(self, key: str, vertices_mm: np.ndarray) -> None:
         """A shape's vertices, only when they changed (a static organ, a parked tool): an unchanged shape
         costs neither the upload nor its part of the acceleration structure's rebuild."""
@@ -383,8 +390,8 @@ class MitsubaRenderer:
         raw = img[..., 3]
         codes = np.full(raw.shape, -2, np.int64)
         codes[raw == 0] = -1
-        for code, ptr in [(0, p) for p in self._part_ptrs] + [(i + 1, p) for i, p in enumerate(self._tool_ptrs)]:
-            codes[raw == float(dr.reinterpret_array(mi.UInt32, ptr)[0])] = code
+        for code, shape in [(0, p) for p in self._part_ids] + [(i + 1, p) for i, p in enumerate(self._tool_ids)]:
+            codes[raw == float(shape)] = code
         return img[..., 0:3], codes
 
     def camera_rays(self, view: int, pixels_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -417,12 +424,13 @@ class MitsubaRenderer:
             prim = np.array(pi.prim_index).astype(np.int64)
             uv = np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
         face = np.full(len(t), -1, np.int64)
-        for (_, _, faces), ptr in zip(self._parts, self._part_ptrs):
-            on = np.array(pi.shape == ptr, bool)
+        shape = np.array(dr.reinterpret_array(mi.UInt32, pi.shape))  # one read, not a kernel per shape
+        for (_, _, faces), part in zip(self._parts, self._part_ids):
+            on = shape == part
             what[on] = 0
             face[on] = faces[prim[on]]  # the part's triangle -> the whole tissue mesh's
-        for i, ptr in enumerate(self._tool_ptrs):
-            on = np.array(pi.shape == ptr, bool)
+        for i, tool in enumerate(self._tool_ids):
+            on = shape == tool
             what[on] = i + 1
             face[on] = prim[on]
         miss = what < 0
