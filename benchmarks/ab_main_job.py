@@ -4,6 +4,9 @@ the mix) in a checkout of --base and in this tree, alternating, --rounds times. 
 memory (the child's max RSS) and the ratios. The main job itself is `--n 50 --videos-per-case 4 --frames 200`.
 
     python benchmarks/ab_main_job.py --base d368e52 [--n 4] [--videos-per-case 1] [--frames 60] [--rounds 2] [--seed 0]
+        [--resolution WxH] [--spp N] [--tracks N]
+
+The short clips of pretraining: `--n 10 --frames 48 --resolution 224x176 --spp 1 --tracks 256` (videos/min printed).
 
 Target: ratio of wall times (this tree / base) <= 1.0 within the rounds' spread.
 """
@@ -25,6 +28,9 @@ def run_once(tree: Path, out: Path, args) -> tuple[float, float]:
     """Wall seconds and peak RSS (MB) of one main job in `tree`."""
     cmd = [sys.executable, "generate.py", "--n", str(args.n), "--frames", str(args.frames), "--seed", str(args.seed),
            "--videos-per-case", str(args.videos_per_case), "--out", str(out)]
+    for flag in ("resolution", "spp", "tracks"):
+        if getattr(args, flag) is not None:
+            cmd += [f"--{flag}", str(getattr(args, flag))]
     env = dict(os.environ, PYTHONPATH=str(tree))
     with tempfile.TemporaryFile() as err:  # a file, not a pipe: a pipe nobody reads blocks the progress bar's writes
         t0 = time.perf_counter()
@@ -45,6 +51,9 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--resolution", help="WxH of one view (default: the presets')")
+    ap.add_argument("--spp", type=int)
+    ap.add_argument("--tracks", type=int)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "base"
@@ -63,6 +72,7 @@ def main() -> None:
     print(f"\n{args.n} mixed videos ({args.videos_per_case} per case) x {args.frames} frames, {args.rounds} rounds; "
           f"base {args.base}")
     print(f"wall: base {mean['base'][0]:.1f} s, this {mean['this'][0]:.1f} s, ratio {mean['this'][0] / mean['base'][0]:.3f}")
+    print(f"videos/min: base {60 * args.n / mean['base'][0]:.1f}, this {60 * args.n / mean['this'][0]:.1f}")
     print(f"peak: base {mean['base'][1]:.0f} MB, this {mean['this'][1]:.0f} MB, ratio {mean['this'][1] / mean['base'][1]:.3f}")
 
 

@@ -1,7 +1,7 @@
 """Where the main job's time goes: per preset, the time of each stage of rendering a few short videos, in ms
 a frame and as a share of the wall time, and the per-video set-up in seconds.
 
-    python benchmarks/stage_times.py [--presets mixed] [--videos 2] [--frames 30] [--seed 0] [--tracks 0]
+    python benchmarks/stage_times.py [--presets mixed] [--videos 2] [--frames 30] [--seed 0] [--tracks 0] [--resolution WxH] [--spp N]
 
 Each preset of the mix (scaled down as the mix scales it) renders --videos videos one after another in this
 process, as the local executor does. Stages (exclusive times: a stage's time leaves out the stages timed
@@ -87,6 +87,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tracks", type=int, default=0)
     ap.add_argument("--resolution", help="WxH instead of the mix's sizes")
+    ap.add_argument("--spp", type=int, help="samples per pixel instead of the presets'")
     args = ap.parse_args()
 
     from synthsurg.render.mitsuba_env import import_mitsuba
@@ -104,6 +105,8 @@ def main() -> None:
     if args.resolution:
         w, h = (int(x) for x in args.resolution.split("x"))
         overrides.update({"video.width_px": w, "video.height_px": h})
+    if args.spp:
+        overrides["video.spp"] = args.spp
     plan = load_plan(args.presets, overrides)
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     timers = Timers(dr)

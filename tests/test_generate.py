@@ -16,7 +16,6 @@ from synthsurg.pipeline import generate
 from synthsurg.format.surgt import read_config
 from synthsurg.surgt.protocol import load_video
 from synthsurg.format.rectify import stereo_rectify
-from synthsurg.format.video import read_frames
 from tests.conftest import ALL_OPTICS, tiny_spec
 
 

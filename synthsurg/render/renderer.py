@@ -381,8 +381,6 @@ class MitsubaRenderer:
         """Per-pixel mean world position (H, W, 3) of the ideal view (0, 1, or BOTH: the (H, 2W) film of the
         frames' render call), and what the pixel shows, coded as in first_hits (0 tissue, i + 1 tool i,
         -1 nothing; -2 where its samples saw different shapes)."""
-        import drjit as dr
-
         mi = self.mi
         sensor = self._both if view == BOTH else view
         img = np.array(mi.render(self.scene, sensor=sensor, integrator=self.aov, spp=spp, seed=seed))
