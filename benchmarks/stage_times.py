@@ -1,7 +1,8 @@
 """Where the main job's time goes: per preset, the time of each stage of rendering a few short videos, in ms
 a frame and as a share of the wall time, and the per-video set-up in seconds.
 
-    python benchmarks/stage_times.py [--presets mixed] [--videos 2] [--frames 30] [--seed 0] [--tracks 0] [--resolution WxH] [--spp N]
+    python benchmarks/stage_times.py [--presets mixed] [--videos 2] [--frames 30] [--seed 0] [--tracks 0]
+        [--resolution WxH] [--spp N]
 
 Each preset of the mix (scaled down as the mix scales it) renders --videos videos one after another in this
 process, as the local executor does. Stages (exclusive times: a stage's time leaves out the stages timed
@@ -130,20 +131,21 @@ def main() -> None:
             wall = time.perf_counter() - t0
         t = dict(timers.totals)
         t["other"] = wall - sum(t.get(s, 0.0) for s in STAGES if s != "other")
-        rows[spec.name] = (wall, t, spec.video.width_px, spec.video.height_px)
+        rows[spec.name] = (wall, t)
         frames = args.videos * args.frames
+        setup_s = (t.get("world build", 0.0) + t.get("scene set-up", 0.0)) / args.videos
         print(f"{spec.name} ({spec.video.width_px}x{spec.video.height_px}, {spec.video.spp} spp): {wall:.1f} s for "
-              f"{args.videos} x {args.frames} frames; set-up {(t.get('world build', 0) + t.get('scene set-up', 0)) / args.videos:.2f} s a video",
-              flush=True)
+              f"{args.videos} x {args.frames} frames; set-up {setup_s:.2f} s a video "
+              f"({100 * setup_s * args.videos / wall:.0f} %)", flush=True)
         for s in (*STAGES, ENCODER):
             print(f"  {s:20s} {1e3 * t.get(s, 0.0) / frames:8.1f} ms/frame  {100 * t.get(s, 0.0) / wall:5.1f} %")
-    names = list(rows)
-    print(f"\nms per frame ({args.videos} videos x {args.frames} frames per preset, presets one after another in one process)")
+    names, frames = list(rows), args.videos * args.frames
+    print(f"\nms per frame ({args.videos} videos x {args.frames} frames per preset, the presets one after another in "
+          "one process)")
     print(f"{'stage':20s}" + "".join(f"{n[:18]:>19s}" for n in names))
     for s in (*STAGES, ENCODER):
-        print(f"{s:20s}" + "".join(f"{1e3 * rows[n][1].get(s, 0.0) / (args.videos * args.frames):19.1f}" for n in names))
-    print(f"{'wall':20s}" + "".join(f"{1e3 * rows[n][0] / (args.videos * args.frames):19.1f}" for n in names))
-
+        print(f"{s:20s}" + "".join(f"{1e3 * rows[n][1].get(s, 0.0) / frames:19.1f}" for n in names))
+    print(f"{'wall':20s}" + "".join(f"{1e3 * rows[n][0] / frames:19.1f}" for n in names))
 
 if __name__ == "__main__":
     main()

@@ -30,7 +30,7 @@ from synthsurg import __version__
 from synthsurg.errors import InputError
 from synthsurg.executors import Executor, LocalExecutor, Progress, VideoTask, is_driver_file
 from synthsurg.executors.lock import OutputLock
-from synthsurg.files import atomic_write_text, remove_stale, sha256_of, stale_partials
+from synthsurg.files import atomic_write_text, remove_stale, sha256_of
 from synthsurg.format.gt_exact import read_exact
 from synthsurg.format.rules import anchors, eao_window, subsequence_lengths
 from synthsurg.format.surgt import config_to_yaml, dump_yaml, read_gt, read_info
@@ -150,8 +150,8 @@ def prepare_output(out: Path, run: dict, overwrite: bool) -> None:
                 raise InputError(f"{out}: holds a synthsurg dataset made with other arguments; pass --overwrite to "
                                  "replace it, or choose another --out")
             for name in MADE_HERE:
-                for p in (out / name, *stale_partials(out / name)):
-                    shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
+                p = out / name  # its temporaries go below, with those of a resumed dataset
+                shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     for name in MADE_HERE:  # what a killed run left half-written of the dataset files
         remove_stale(out / name)

@@ -182,7 +182,8 @@ def test_killed_then_rerun_equals_uninterrupted(where, reference, tmp_path):
     out, mark = tmp_path / "ds", tmp_path / "mark.json"
     driver = tmp_path / "driver.py"
     driver.write_text(DRIVER)
-    env = {**os.environ, "CRASH_MARK": str(mark), "PYTHONPATH": str(ROOT)}  # the driver imports this checkout's synthsurg
+    # the driver (outside the checkout) imports this checkout's synthsurg, not an installed one
+    env = {**os.environ, "CRASH_MARK": str(mark), "PYTHONPATH": str(ROOT)}
     r = subprocess.run([sys.executable, str(driver), point, name, when, str(nth), "--out", str(out), *ARGS],
                        cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == -signal.SIGKILL, f"not killed (rc {r.returncode}): {r.stderr}"

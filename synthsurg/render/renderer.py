@@ -156,10 +156,9 @@ class MitsubaRenderer:
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
         self._both = [s.id() for s in self.scene.sensors()].index(BOTH)
-        self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i, _, _ in self._parts]
-        self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
         # each shape's registry id, as a hit's shape pointer reads as an integer (0: no shape)
-        self._part_ids, self._tool_ids = ([self._registry_id(p) for p in ptrs] for ptrs in (self._part_ptrs, self._tool_ptrs))
+        self._part_ids = [self._registry_id(part_key(i)) for i, _, _ in self._parts]
+        self._tool_ids = [self._registry_id(tool_key(i)) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood_last = np.zeros((0, 0))  # the blood map last uploaded
         self._soak = np.zeros((0, 0))  # and the stain map
@@ -315,10 +314,10 @@ class MitsubaRenderer:
     def _sampler(self) -> dict:
         return {"type": "independent", "sample_count": self.spp}
 
-    def _registry_id(self, ptr) -> int:
+    def _registry_id(self, key: str) -> int:
         import drjit as dr
 
-        return int(dr.reinterpret_array(self.mi.UInt32, ptr)[0])
+        return int(dr.reinterpret_array(self.mi.UInt32, self.mi.ShapePtr(self._meshes[key]))[0])
 
     def _upload(self, key: str, vertices_mm: np.ndarray) -> None:
         """A shape's vertices, only when they changed (a static organ, a parked tool): an unchanged shape
