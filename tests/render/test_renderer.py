@@ -441,8 +441,8 @@ def test_the_keypoint_chooser_reads_the_texel_that_mitsuba_shows():
 
 def test_frames_do_not_depend_on_drjit_threads():
     """Every frame of a moving scene with organs and tools, rendered on one drjit thread and again on eight (more
-    than the cores: their timing then varies most), at 2 spp: the same bytes. (Normals summed with atomic adds
-    across threads differed in their last bits from frame to frame.)"""
+    than the cores: their timing then varies most), at 2 spp: the same bytes. (Mitsuba's own normals, summed
+    with atomic adds across threads, vary in their last bits.)"""
     import drjit as dr
 
     spec = tiny_spec(tissue={"grid": 160}, organs=ORGANS, video={"n_frames": 5})
