@@ -1,10 +1,10 @@
-"""Vertex normals of a triangle mesh, each vertex's faces summed in one fixed order.
+"""Vertex normals of a triangle mesh, summed in a fixed order.
 
 Mitsuba's own Mesh.recompute_vertex_normals (run whenever vertex positions change) adds each face's
 share into its vertices with atomic adds across drjit's threads, so their order, and with it the last
-bits of a normal, follows thread timing: the image then changes with machine load. VertexNormals computes
-the same normals (Thuermer and Wuethrich's angle weights, as Mitsuba does) in drjit, where one lane sums one
-vertex's corners in the order fixed once from the faces, and the renderer uploads them with the positions.
+bits of a normal, follows thread timing: the image then changes with machine load. This computes the
+same normals (Thuermer and Wuethrich's angle weights, as Mitsuba does) in numpy, whose sums run in face
+order, and the renderer uploads them with the positions.
 """
 
 from __future__ import annotations
@@ -12,42 +12,31 @@ from __future__ import annotations
 import numpy as np
 
 
-class VertexNormals:
-    """`normals(positions)`: a mesh's unit vertex normals, flat (x, y, z per vertex) as Mitsuba stores them,
-    from its flat float32 positions: per vertex the sum of its faces' unit normals, each weighted by the face's
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.sqrt(np.einsum("ij,ij->i", x, x))[:, None]
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(V, 3) float32 unit normals: per vertex the sum of its faces' unit normals, each weighted by the face's
     angle at the vertex; (1, 0, 0) where no face with an area touches it (Mitsuba's stand-in value)."""
-
-    def __init__(self, mi, faces: np.ndarray, n_vertices: int):
-        faces = np.asarray(faces, np.int64).reshape(-1, 3)
-        n = len(faces)
-        # corner c = i * n + face (corner i of the face); one more corner, of no face and weight 0, pads the slots
-        pad = np.zeros((1, 3), np.int64)
-        at = np.concatenate([np.roll(faces, -i, axis=1) for i in range(3)] + [pad])  # the corner's vertex first
-        whole = np.concatenate([faces] * 3 + [pad])  # the corner's face, in its own order (its normal's sign)
-        corner_vertex = at[:-1, 0]
-        order = np.argsort(corner_vertex, kind="stable")  # each vertex's corners in corner order
-        counts = np.bincount(corner_vertex, minlength=n_vertices)
-        rank = np.arange(3 * n) - (np.cumsum(counts) - counts)[corner_vertex[order]]
-        slots = np.full((max(int(counts.max(initial=0)), 1), n_vertices), 3 * n, np.int64)
-        slots[rank, corner_vertex[order]] = order
-        self._mi = mi
-        self._at = [mi.UInt32(at[:, j].astype(np.uint32)) for j in range(3)]
-        self._face = [mi.UInt32(whole[:, j].astype(np.uint32)) for j in range(3)]
-        self._slots = [mi.UInt32(s.astype(np.uint32)) for s in slots]
-
-    def __call__(self, positions):
-        import drjit as dr
-
-        mi = self._mi
-        p = [dr.gather(mi.Point3f, positions, i) for i in self._face]
-        n = mi.Vector3f(dr.cross(p[1] - p[0], p[2] - p[0]))
-        area2 = dr.squared_norm(n)
-        a, b, c = (dr.gather(mi.Point3f, positions, i) for i in self._at)
-        angle = dr.safe_acos(dr.dot(dr.normalize(b - a), dr.normalize(c - a)))
-        weighted = dr.select(area2 > 0, n / dr.sqrt(area2) * angle, 0.0)
-        dr.eval(weighted)  # once, before every vertex gathers its corners
-        total = dr.zeros(mi.Vector3f, dr.width(self._slots[0]))
-        for slot in self._slots:  # the same order in every run, whatever the threads
-            total += dr.gather(mi.Vector3f, weighted, slot)
-        length2 = dr.squared_norm(total)
-        return dr.ravel(dr.select(length2 > 0, total / dr.sqrt(length2), mi.Vector3f(1, 0, 0)))
+    v = np.asarray(vertices, np.float32)
+    faces = np.asarray(faces, np.int64)
+    p0, p1, p2 = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
+    e01, e02, e12 = p1 - p0, p2 - p0, p2 - p1
+    n = np.empty_like(e01)  # e01 x e02, component by component (np.cross is several times slower)
+    n[:, 0] = e01[:, 1] * e02[:, 2] - e01[:, 2] * e02[:, 1]
+    n[:, 1] = e01[:, 2] * e02[:, 0] - e01[:, 0] * e02[:, 2]
+    n[:, 2] = e01[:, 0] * e02[:, 1] - e01[:, 1] * e02[:, 0]
+    area2 = np.einsum("ij,ij->i", n, n)
+    valid = area2 > 0
+    n, faces = n[valid] / np.sqrt(area2[valid])[:, None], faces[valid]
+    u01, u02, u12 = _unit(e01[valid]), _unit(e02[valid]), _unit(e12[valid])
+    # each corner's angle between its two edges, leaving it
+    cosines = (np.einsum("ij,ij->i", u01, u02), -np.einsum("ij,ij->i", u01, u12), np.einsum("ij,ij->i", u02, u12))
+    angle = np.arccos(np.clip(np.concatenate(cosines), -1.0, 1.0))
+    weighted = np.tile(n, (3, 1)) * angle[:, None]
+    corner = faces.T.ravel()  # corner 0 of every face, then corner 1, then 2: bincount adds in this order
+    total = np.stack([np.bincount(corner, weighted[:, axis], minlength=len(v)) for axis in range(3)], axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", total, total))[:, None]
+    out = np.divide(total, length, out=np.tile([1.0, 0.0, 0.0], (len(v), 1)), where=length > 0)
+    return out.astype(np.float32)

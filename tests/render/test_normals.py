@@ -1,57 +1,44 @@
-"""Vertex normals summed in a fixed order: the values of hand-made meshes, Mitsuba's own on a bumpy grid, and
-the same bits on one drjit thread as on eight."""
+"""Vertex normals summed in face order: the values of hand-made meshes, Mitsuba's own on a bumpy grid."""
 
 import numpy as np
-import pytest
 
 from synthsurg.render.mitsuba_env import import_mitsuba
-from synthsurg.render.normals import VertexNormals
+from synthsurg.render.normals import vertex_normals
 
 
-@pytest.fixture(scope="module")
-def mi():
-    return import_mitsuba("llvm_ad_rgb")
-
-
-def normals(mi, vertices, faces) -> np.ndarray:
-    v = np.asarray(vertices, np.float32)
-    return np.array(VertexNormals(mi, np.asarray(faces), len(v))(mi.Float(v.ravel()))).reshape(-1, 3)
-
-
-def bumpy_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
-    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
-    v = np.stack([x, y, 0.1 * np.sin(7 * x) * np.cos(5 * y)], -1).reshape(-1, 3).astype(np.float32)
-    i = np.arange(n * n).reshape(n, n)
-    faces = np.concatenate([np.stack([i[:-1, :-1], i[1:, :-1], i[:-1, 1:]], -1).reshape(-1, 3),
-                            np.stack([i[1:, :-1], i[1:, 1:], i[:-1, 1:]], -1).reshape(-1, 3)])
-    return v, faces
-
-
-def test_a_flat_square_points_up(mi):
+def test_a_flat_square_points_up():
     """Two counter-clockwise triangles in z = 0: every normal is +z."""
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
-    assert np.array_equal(normals(mi, v, [[0, 1, 2], [0, 2, 3]]), np.tile(np.float32([0, 0, 1]), (4, 1)))
+    n = vertex_normals(v, np.array([[0, 1, 2], [0, 2, 3]]))
+    assert np.array_equal(n, np.tile(np.float32([0, 0, 1]), (4, 1)))
 
 
-def test_faces_are_weighted_by_their_angle_at_the_vertex(mi):
+def test_faces_are_weighted_by_their_angle_at_the_vertex():
     """At the origin: a face in the xy-plane with a right angle there (normal +z) and one in the xz-plane with
     45 degrees there (normal -y), so the sum is pi/2 z + pi/4 (-y) and the unit normal (0, -1, 2) / sqrt 5. A
     vertex no face uses, and one only a face without area uses, get Mitsuba's stand-in (1, 0, 0)."""
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 0, 1], [5, 5, 5], [7, 7, 7]], float)
-    n = normals(mi, v, [[0, 1, 2], [0, 1, 3], [5, 5, 5]])
+    faces = np.array([[0, 1, 2], [0, 1, 3], [5, 5, 5]])
+    n = vertex_normals(v, faces)
     assert np.allclose(n[0], np.array([0, -1, 2]) / np.sqrt(5), atol=1e-6)
     assert np.array_equal(n[4], [1, 0, 0]) and np.array_equal(n[5], [1, 0, 0])
 
 
-def test_the_normals_mitsuba_computes_on_one_thread(mi):
+def test_the_normals_mitsuba_computes_on_one_thread():
     """A bumpy 60 x 60 grid: Mitsuba's recompute_vertex_normals (on one thread, where its sums have one order)
     agrees to float32 rounding."""
+    mi = import_mitsuba("llvm_ad_rgb")
     import drjit as dr
 
-    v, faces = bumpy_grid(60)
+    n = 60
+    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    v = np.stack([x, y, 0.1 * np.sin(7 * x) * np.cos(5 * y)], -1).reshape(-1, 3)
+    i = np.arange(n * n).reshape(n, n)
+    faces = np.concatenate([np.stack([i[:-1, :-1], i[1:, :-1], i[:-1, 1:]], -1).reshape(-1, 3),
+                            np.stack([i[1:, :-1], i[1:, 1:], i[:-1, 1:]], -1).reshape(-1, 3)])
     mesh = mi.Mesh("grid", len(v), len(faces), has_vertex_normals=True)
     p = mi.traverse(mesh)
-    p["vertex_positions"] = mi.Float(v.ravel())
+    p["vertex_positions"] = mi.Float(v.astype(np.float32).ravel())
     p["faces"] = mi.UInt32(faces.astype(np.uint32).ravel())
     threads = dr.thread_count()
     dr.set_thread_count(1)
@@ -60,20 +47,4 @@ def test_the_normals_mitsuba_computes_on_one_thread(mi):
         theirs = np.array(mi.traverse(mesh)["vertex_normals"]).reshape(-1, 3)
     finally:
         dr.set_thread_count(threads)
-    assert np.abs(normals(mi, v, faces) - theirs).max() < 2e-6
-
-
-def test_one_thread_and_eight_give_the_same_bits(mi):
-    """A grid large enough for drjit to split its kernels over threads (Mitsuba's own normals vary here)."""
-    import drjit as dr
-
-    v, faces = bumpy_grid(200)
-    threads = dr.thread_count()
-    out = []
-    try:
-        for n in (1, 8, 8):
-            dr.set_thread_count(n)
-            out.append(normals(mi, v, faces))
-    finally:
-        dr.set_thread_count(threads)
-    assert all(np.array_equal(out[0], x) for x in out[1:])
+    assert np.abs(vertex_normals(v, faces) - theirs).max() < 2e-6
