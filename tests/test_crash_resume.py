@@ -1,8 +1,7 @@
 """Crash-resume, proven: `generate.py` killed with SIGKILL at chosen points (mid frame loop, inside
 write_truth, after the last video folder's rename, just before the manifest), then rerun with the same
 arguments. Right after each kill no folder looks complete that is not, and no manifest exists before every
-video does; after the rerun the dataset passes verify and equals an uninterrupted run (ground truth byte for
-byte, video pixels but for drjit's rare one-level flips).
+video does; after the rerun the dataset passes verify and equals an uninterrupted run byte for byte.
 
 The kills come from a driver script that wraps one function of the generator, where it is looked up, and
 calls SIGKILL on itself at the Nth call; production code has no test hooks.
@@ -17,7 +16,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from synthsurg.format.surgt import read_info
@@ -161,15 +159,8 @@ def assert_equals_uninterrupted(out: Path, reference: Path) -> None:
     for video in VIDEOS:
         a, b = video_folder(out, video), video_folder(reference, video)
         assert {p.name for p in a.iterdir()} == VIDEO_FILES
-        for name in TRUTH:
+        for name in (*TRUTH, "video.mp4"):
             assert (a / name).read_bytes() == (b / name).read_bytes(), f"{video}/{name}"
-        # the images: drjit's CPU threads may change a rare sample (see test_same_seed_same_bytes) and H.264
-        # spreads it over the following frames: measured 2026-12-17, one pixel of frame 3 off by 0.017 (linear)
-        # in a 6-frame 160x128 video gave 95.9 % equal values and a mean |difference| of 0.13 levels
-        va, vb = (np.stack(list(read_frames(f / "video.mp4"))).astype(np.int16) for f in (a, b))
-        assert va.shape == vb.shape
-        equal, mean = (va == vb).mean(), np.abs(va - vb).mean()
-        assert equal > 0.9 and mean < 0.5, f"{video}: {equal:.4%} of values equal, mean |difference| {mean:.4f}"
 
 
 # (kill point, the name it matches, before/after the real call, at the Nth match, what is final at the kill)
@@ -191,8 +182,10 @@ def test_killed_then_rerun_equals_uninterrupted(where, reference, tmp_path):
     out, mark = tmp_path / "ds", tmp_path / "mark.json"
     driver = tmp_path / "driver.py"
     driver.write_text(DRIVER)
+    # the driver (outside the checkout) imports this checkout's synthsurg, not an installed one
+    env = {**os.environ, "CRASH_MARK": str(mark), "PYTHONPATH": str(ROOT)}
     r = subprocess.run([sys.executable, str(driver), point, name, when, str(nth), "--out", str(out), *ARGS],
-                       cwd=ROOT, capture_output=True, text=True, timeout=300, env={**os.environ, "CRASH_MARK": str(mark)})
+                       cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == -signal.SIGKILL, f"not killed (rc {r.returncode}): {r.stderr}"
     hit = json.loads(mark.read_text())
     assert hit["point"] == point
@@ -224,8 +217,9 @@ def test_killed_then_rerun_equals_uninterrupted(where, reference, tmp_path):
     assert {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in kept} == kept
     assert_nothing_looks_complete_that_is_not(out, reference)
     assert_equals_uninterrupted(out, reference)
-    # the rerun removes the temporaries of the videos it redoes; one of a top-level file write that was killed
-    # (manifest.json's here) stays, ignored by the manifest and verify, and never looks like the file
+    # the rerun removes the temporaries of the videos it redoes and of the top-level files a kill left
+    # (manifest.json's, killed before its rename)
     assert not [p for p in (out / "test").rglob("*") if "partial" in p.name], "temporaries left after the rerun"
-    assert {p for p in out.iterdir() if "partial" in p.name} <= top_temporaries
+    assert not [p for p in out.iterdir() if "partial" in p.name], "top-level temporaries left after the rerun"
+    assert top_temporaries or where != "before_manifest_rename"  # the case the line above is for
     assert not [p for p in out.iterdir() if p.name.startswith(DRIVER_FILES)], "the killed driver's lock is left"

@@ -19,6 +19,7 @@ import numpy as np
 
 from synthsurg.render.cull import faces_in_view
 from synthsurg.render.mitsuba_env import import_mitsuba
+from synthsurg.render.normals import vertex_normals
 from synthsurg.world.charts import rest_points
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
@@ -29,6 +30,7 @@ from synthsurg.world.tools import GAUZE, PART_METALLIC, PART_RGB, PART_ROUGHNESS
 # parameter keys (Mitsuba 3.6-3.9; the release after 3.9 renames mesh buffers)
 TISSUE = "tissue"
 VERTICES = "{shape}.vertex_positions"
+NORMALS = "{shape}.vertex_normals"
 SENSOR_TO_WORLD = "{sensor}.to_world"
 LIGHT_TO_WORLD = "light.to_world"
 # specular roughness (alpha) of the wet film and of dry tissue per organ kind (the bed's: tissue.roughness), before
@@ -87,6 +89,7 @@ class MitsubaRenderer:
         # per part built: (its index, the whole mesh's vertices and faces it holds); a part never in view is left out
         self._parts: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._meshes = {}
+        self._faces: dict[str, np.ndarray] = {}  # each shape's faces (its own vertex indices), for its normals
         for i, part in enumerate(tissue.parts):
             faces = part.first_face + np.flatnonzero(shown[part.faces])
             if not len(faces):
@@ -153,8 +156,9 @@ class MitsubaRenderer:
         self.scene = mi.load_dict(scene)
         self.params = mi.traverse(self.scene)
         self._both = [s.id() for s in self.scene.sensors()].index(BOTH)
-        self._part_ptrs = [mi.ShapePtr(self._meshes[part_key(i)]) for i, _, _ in self._parts]
-        self._tool_ptrs = [mi.ShapePtr(self._meshes[tool_key(i)]) for i in range(len(world.tool_meshes))]
+        # each shape's registry id, as a hit's shape pointer reads as an integer (0: no shape)
+        self._part_ids = [self._registry_id(part_key(i)) for i, _, _ in self._parts]
+        self._tool_ids = [self._registry_id(tool_key(i)) for i in range(len(world.tool_meshes))]
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood_last = np.zeros((0, 0))  # the blood map last uploaded
         self._soak = np.zeros((0, 0))  # and the stain map
@@ -281,16 +285,19 @@ class MitsubaRenderer:
         return mi.load_dict(bsdf)
 
     def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
+        """A mesh with our own vertex normals (render.normals): Mitsuba's, recomputed whenever the positions
+        change without them, depend on thread timing."""
         mi = self.mi
         mesh = mi.Mesh(name, vertex_count=len(vertices), face_count=len(faces), has_vertex_normals=True,
                        has_vertex_texcoords=uv is not None)
+        self._faces[name] = faces
         p = mi.traverse(mesh)
         p["vertex_positions"] = mi.Float(np.asarray(vertices, np.float32).ravel())
+        p["vertex_normals"] = mi.Float(vertex_normals(vertices, faces).ravel())
         p["faces"] = mi.UInt32(np.asarray(faces, np.uint32).ravel())
         if uv is not None:
             p["vertex_texcoords"] = mi.Float(np.asarray(uv, np.float32).ravel())
         p.update()
-        mesh.recompute_vertex_normals()
         return mesh
 
     def _sensor(self, k: np.ndarray) -> dict:
@@ -307,6 +314,11 @@ class MitsubaRenderer:
     def _sampler(self) -> dict:
         return {"type": "independent", "sample_count": self.spp}
 
+    def _registry_id(self, key: str) -> int:
+        import drjit as dr
+
+        return int(dr.reinterpret_array(self.mi.UInt32, self.mi.ShapePtr(self._meshes[key]))[0])
+
     def _upload(self, key: str, vertices_mm: np.ndarray) -> None:
         """A shape's vertices, only when they changed (a static organ, a parked tool): an unchanged shape
         costs neither the upload nor its part of the acceleration structure's rebuild."""
@@ -315,6 +327,7 @@ class MitsubaRenderer:
         if last is not None and np.array_equal(last, v):
             return
         self.params[VERTICES.format(shape=key)] = self.mi.Float(v.ravel())
+        self.params[NORMALS.format(shape=key)] = self.mi.Float(vertex_normals(v, self._faces[key]).ravel())
         self._uploaded[key] = v
 
     def update(self, state: FrameState) -> None:
@@ -367,8 +380,6 @@ class MitsubaRenderer:
         """Per-pixel mean world position (H, W, 3) of the ideal view (0, 1, or BOTH: the (H, 2W) film of the
         frames' render call), and what the pixel shows, coded as in first_hits (0 tissue, i + 1 tool i,
         -1 nothing; -2 where its samples saw different shapes)."""
-        import drjit as dr
-
         mi = self.mi
         sensor = self._both if view == BOTH else view
         img = np.array(mi.render(self.scene, sensor=sensor, integrator=self.aov, spp=spp, seed=seed))
@@ -376,8 +387,8 @@ class MitsubaRenderer:
         raw = img[..., 3]
         codes = np.full(raw.shape, -2, np.int64)
         codes[raw == 0] = -1
-        for code, ptr in [(0, p) for p in self._part_ptrs] + [(i + 1, p) for i, p in enumerate(self._tool_ptrs)]:
-            codes[raw == float(dr.reinterpret_array(mi.UInt32, ptr)[0])] = code
+        for code, shape in [(0, p) for p in self._part_ids] + [(i + 1, p) for i, p in enumerate(self._tool_ids)]:
+            codes[raw == float(shape)] = code
         return img[..., 0:3], codes
 
     def camera_rays(self, view: int, pixels_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -410,12 +421,13 @@ class MitsubaRenderer:
             prim = np.array(pi.prim_index).astype(np.int64)
             uv = np.array(pi.prim_uv, np.float64).T.reshape(-1, 2)
         face = np.full(len(t), -1, np.int64)
-        for (_, _, faces), ptr in zip(self._parts, self._part_ptrs):
-            on = np.array(pi.shape == ptr, bool)
+        shape = np.array(dr.reinterpret_array(mi.UInt32, pi.shape))  # one read, not a kernel per shape
+        for (_, _, faces), part in zip(self._parts, self._part_ids):
+            on = shape == part
             what[on] = 0
             face[on] = faces[prim[on]]  # the part's triangle -> the whole tissue mesh's
-        for i, ptr in enumerate(self._tool_ptrs):
-            on = np.array(pi.shape == ptr, bool)
+        for i, tool in enumerate(self._tool_ids):
+            on = shape == tool
             what[on] = i + 1
             face[on] = prim[on]
         miss = what < 0
