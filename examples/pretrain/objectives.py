@@ -17,6 +17,13 @@ crw         the contrastive random walk (Jabri, Owens, Efros, NeurIPS 2020), wri
             equivariant), every frame of the clip is cropped at its own random offset (so a cell's
             place in the crop says nothing of where it was in the previous frame), and every frame gets
             its own colour jitter (so matching cannot rest on exact pixel values).
+warp        known-warp self-supervision (the synthetic-warp correspondence signal of e.g. Kanazawa et al.
+            2016 and Rocco et al. 2017, and of TAP-style training on warped real frames): one rendered
+            frame and a copy of it warped by a random warp that this code draws (rotation, scale,
+            sub-pixel shift and a smooth elastic field), so the correspondence is known exactly without
+            reading any ground truth; each image gets its own colour jitter, and the pair is trained
+            with the supervised arm's loss (the head's own window softmax and soft-argmax). Collapse
+            cannot pay: constant features give a uniform window softmax, whose cross-entropy is log K.
 """
 
 from __future__ import annotations
@@ -38,6 +45,11 @@ CRW_EDGE_DROPOUT = 0.1
 CRW_CROP_PX = 96
 CRW_JITTER_PX = 8
 CRW_LENGTH = 5
+WARP_ROTATION_DEG = 20.0
+WARP_SCALE = 0.2  # log-uniform in [1 / (1 + s), 1 + s]
+WARP_SHIFT_PX = 8.0
+WARP_ELASTIC_PX = 4.0  # peak displacement of the smooth field (a 4x4 grid of random vectors, upsampled)
+WARP_MARGIN_PX = 4.0
 
 
 def colour_jitter(x: torch.Tensor, rng: np.random.Generator, strength: float = 0.15) -> torch.Tensor:
@@ -162,3 +174,55 @@ def crw_loss(net, clips: torch.Tensor, rng: np.random.Generator, node_step: int 
             round_trip = round_trip @ bwd[j]
         losses.append(F.nll_loss(torch.log(round_trip.reshape(b * n, n) + 1e-20), eye))
     return torch.stack(losses).mean()
+
+
+# --------------------------------------------------------------------------------------------------
+# known warp
+
+
+def warp_field(h: int, w: int, rng: np.random.Generator, rotation_deg: float = WARP_ROTATION_DEG,
+               scale: float = WARP_SCALE, shift_px: float = WARP_SHIFT_PX, elastic_px: float = WARP_ELASTIC_PX
+               ) -> np.ndarray:
+    """A random warp as a map [h, w, 2]: for each pixel (x, y) of the warped image, the (x, y) position in
+    the source image it is taken from (an affine map about the centre plus a smooth elastic field)."""
+    a = np.deg2rad(rng.uniform(-rotation_deg, rotation_deg))
+    k = np.exp(rng.uniform(-np.log1p(scale), np.log1p(scale)))
+    m = k * np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
+    c = np.array([(w - 1) / 2, (h - 1) / 2], np.float32)
+    src = (np.stack([xs, ys], -1) - c) @ m.T.astype(np.float32) + c + rng.uniform(-shift_px, shift_px, 2)
+    coarse = torch.as_tensor(rng.uniform(-elastic_px, elastic_px, (1, 2, 4, 4)), dtype=torch.float32)
+    field = F.interpolate(coarse, size=(h, w), mode="bicubic", align_corners=True)[0].permute(1, 2, 0).numpy()
+    return (src + field).astype(np.float32)
+
+
+def apply_warp(frame_rgb_u8: np.ndarray, src_xy_px: np.ndarray) -> np.ndarray:
+    """The frame [H, W, 3] sampled bilinearly at src_xy_px [h, w, 2] (pixel centres at integers; black
+    outside): warped[y, x] = frame(src_xy_px[y, x])."""
+    h, w = frame_rgb_u8.shape[:2]
+    img = to_tensor(frame_rgb_u8[None])
+    g = torch.as_tensor(src_xy_px)
+    grid = torch.stack([2 * g[..., 0] / (w - 1) - 1, 2 * g[..., 1] / (h - 1) - 1], -1)[None]
+    out = F.grid_sample(img, grid, mode="bilinear", padding_mode="zeros", align_corners=True)[0]
+    return (out.permute(1, 2, 0).numpy() * 255).round().clip(0, 255).astype(np.uint8)
+
+
+def warp_batch(clips, rng: np.random.Generator, batch: int):
+    """`batch` pairs in supervised_batch's form (source frame, warped frame, points on the source, the same
+    points on the warped frame) from unlabelled frame arrays [T, H, W, 3]: the points are SUP_POINTS
+    random pixels of the warped frame whose source lies at least WARP_MARGIN_PX inside the frame."""
+    out = []
+    while len(out) < batch:
+        frames = clips[rng.integers(len(clips))]
+        frame = frames[rng.integers(frames.shape[0])]
+        h, w = frame.shape[:2]
+        src = warp_field(h, w, rng)
+        inside = ((src[..., 0] >= WARP_MARGIN_PX) & (src[..., 0] <= w - 1 - WARP_MARGIN_PX)
+                  & (src[..., 1] >= WARP_MARGIN_PX) & (src[..., 1] <= h - 1 - WARP_MARGIN_PX))
+        ys, xs = np.nonzero(inside)
+        if len(ys) < SUP_POINTS:
+            continue
+        pick = rng.choice(len(ys), SUP_POINTS, replace=False)
+        p1 = np.stack([xs[pick], ys[pick]], -1).astype(np.float32)
+        out.append((frame, apply_warp(frame, src), src[ys[pick], xs[pick]], p1))
+    return out

@@ -11,8 +11,9 @@ step), results.json, results.md and the plots.
 Pre-registered contrasts (on the test set's per-video AJ; 95 % hierarchical-bootstrap CIs over videos
 and seeds; a gain is claimed only where the CI excludes 0):
   C1  self-supervised (contrastive random walk) - random init
+  C1b self-supervised (known synthetic warps) - random init: the second objective
   C2  supervised on exact GT tracks - random init (the positive control)
-  share  C1 / C2: the part of the supervised gain that self-supervision recovers
+  share  C1 / C2 and C1b / C2: the part of the supervised gain that self-supervision recovers
   C3  domain shift: self-supervised on the generic `default` preset - on the test presets (same video
       count and budget), on the in-domain test presets and on the hold-out preset
   scaling  self-supervised at three training-set sizes
@@ -52,6 +53,7 @@ ABLATIONS = {  # generator feature -> the spec keys that turn it off
                                         "vessel_density": [1.0, 1.0]}},
 }
 DELTA_AJ = 0.02
+OBJECTIVES = {"supervised": "supervised", "selfsup": "crw", "warp": "warp"}  # learned arm -> its objective
 SEEDS = {"test": 100, "val": 200, "train": 300, "shift": 400}  # + preset index; disjoint sets
 
 
@@ -278,7 +280,7 @@ class Study:
             if arm == "random":
                 net, curves = init_encoder(seed), {}
             else:
-                cfg = TrainConfig("supervised" if arm == "supervised" else "crw", seed, batch=p.batch,
+                cfg = TrainConfig(OBJECTIVES[arm], seed, batch=p.batch,
                                   max_steps=p.max_steps, eval_every=p.eval_every, patience=p.patience,
                                   device=self.device)
                 net, curves = train(cfg, self.train_set_data(arm, train_set, per_preset), self.labelled("val"), log)
@@ -308,21 +310,21 @@ class Study:
         return sigma, seeds_needed(sigma, DELTA_AJ)
 
     def run(self, part: str = "all") -> None:
-        """Every step, most important first. part `selfsup` or `supervised`: only that arm's pilot seeds;
+        """Every step, most important first. part `selfsup`, `warp` or `supervised`: only that arm's pilot seeds;
         `main`: everything else (three processes can share a machine: the steps they run are disjoint, and
         a set another one is rendering is waited for)."""
         p = self.plan
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "commit.txt").write_text(git_commit() + "\n")
         atomic_json(self.out / "plan.json", asdict(p))
-        if part in ("selfsup", "supervised"):
+        if part in ("selfsup", "warp", "supervised"):
             for s in range(p.pilot_seeds):
                 self.learned(part, s)
             return
         self.labelled("test"), self.labelled("val")
         for b in ("points-static", "points-oracle", "points-lk"):
             self.baseline(b)
-        arms = ("random",) + (("supervised", "selfsup") if part == "all" else ())
+        arms = ("random",) + (("supervised", "selfsup", "warp") if part == "all" else ())
         main = {arm: [] for arm in arms}
         for s in range(p.pilot_seeds):  # seed-major: C1 and C2 are complete after each round
             for arm in arms:
@@ -346,7 +348,7 @@ class Study:
             self.learned("selfsup", s, "shift")
             self.learned("selfsup", s, per_preset=p.ablation_per_preset)
         for s in range(p.pilot_seeds, n):
-            for arm in ("random", "supervised", "selfsup"):
+            for arm in ("random", "supervised", "selfsup", "warp"):
                 self.learned(arm, s)
         self.baseline("rlof")
 
@@ -383,8 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-seeds", type=int, help="cap on the seeds per arm (default: the plan's)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     ap.add_argument("--report-only", action="store_true", help="only write the report from the finished steps")
-    ap.add_argument("--part", choices=("all", "main", "selfsup", "supervised"), default="all",
-                    help="run a share of the steps, for processes at once (selfsup, supervised: that arm's pilot "
+    ap.add_argument("--part", choices=("all", "main", "selfsup", "warp", "supervised"), default="all",
+                    help="run a share of the steps, for processes at once (selfsup, warp, supervised: that arm's pilot "
                          "seeds; main: the rest)")
     args = ap.parse_args(argv)
     import torch

@@ -18,7 +18,7 @@ from examples.pretrain.model import Encoder
 
 @dataclass(frozen=True)
 class TrainConfig:
-    objective: str  # supervised | crw
+    objective: str  # supervised | crw | warp
     seed: int
     lr: float = 1e-3
     batch: int = 4
@@ -34,9 +34,9 @@ def init_encoder(seed: int) -> Encoder:
 
 
 def train(cfg: TrainConfig, train_data, val, log=print) -> tuple[Encoder, dict]:
-    """train_data: labelled videos (supervised) or left-view frame arrays [T, H, W, 3] (crw); val:
+    """train_data: labelled videos (supervised) or left-view frame arrays [T, H, W, 3] (crw, warp); val:
     labelled validation videos. Returns (best encoder, curves {step, train_loss, val_aj, seconds})."""
-    if cfg.objective not in ("supervised", "crw"):
+    if cfg.objective not in ("supervised", "crw", "warp"):
         raise ValueError(f"unknown objective {cfg.objective!r}")
     net = init_encoder(cfg.seed).to(cfg.device)
     rng = np.random.default_rng(cfg.seed + 7919)
@@ -64,6 +64,8 @@ def train(cfg: TrainConfig, train_data, val, log=print) -> tuple[Encoder, dict]:
     for step in range(1, cfg.max_steps + 1):
         if cfg.objective == "supervised":
             loss = ob.supervised_loss(net, ob.supervised_batch(train_data, rng, cfg.batch), rng)
+        elif cfg.objective == "warp":
+            loss = ob.supervised_loss(net, ob.warp_batch(train_data, rng, cfg.batch), rng)
         else:
             loss = ob.crw_loss(net, ob.crw_batch(train_data, rng, cfg.batch).to(cfg.device), rng)
         opt.zero_grad()
