@@ -16,9 +16,11 @@ from examples.pretrain import stats
 BASELINES = {"points-oracle": "oracle (GT replay)", "points-static": "static", "points-lk": "points-lk (built-in)",
              "lk-tuned": "LK (tuned on val)", "dis": "DIS flow + FB check", "farneback": "Farneback flow + FB check",
              "rlof": "RLOF flow + FB check", "identity": "identity features + head"}
-LEARNED = {"random": "random init + head", "selfsup": "self-supervised (CRW) + head", "supervised": "supervised + head"}
+LEARNED = {"random": "random init + head", "selfsup": "self-supervised (CRW) + head",
+           "warp": "self-supervised (known warps) + head", "supervised": "supervised + head"}
+SELFSUP_ARMS = ("selfsup", "warp")  # checkpoints/selfsup.pt is the one of the better mean validation AJ
 HOLDOUT_PREFIX = "beating-heart/"
-TAG = re.compile(r"^score-(random|selfsup|supervised)-(.+?)(?:-(\d+)pp)?-s(\d+)$")
+TAG = re.compile(r"^score-(random|selfsup|warp|supervised)-(.+?)(?:-(\d+)pp)?-s(\d+)$")
 
 
 def _matrix(runs: list[dict], names: list[str], key: str) -> np.ndarray:
@@ -90,12 +92,15 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
         return {"all": contrast(rows, names, a, b), "tissue": contrast(rows, names, a, b, "tissue_aj"),
                 "in_domain": contrast(rows, names, a, b, subset=indom), "holdout": contrast(rows, names, a, b, subset=hold)}
 
-    out["C1 selfsup - random"] = four("selfsup/train", "random/train")
+    out["C1 selfsup (CRW) - random"] = four("selfsup/train", "random/train")
+    out["C1b selfsup (known warps) - random"] = four("warp/train", "random/train")
     out["C2 supervised - random"] = four("supervised/train", "random/train")
-    if all(k in rows for k in ("selfsup/train", "supervised/train", "random/train")):
-        m = [_matrix(rows[k]["runs"], names, "aj") for k in ("selfsup/train", "supervised/train", "random/train")]
-        out["share of C2 recovered by C1"] = stats.share(*m)
-    out["selfsup - identity features"] = four("selfsup/train", "identity")
+    for c, arm in (("C1", "selfsup"), ("C1b", "warp")):
+        if all(k in rows for k in (f"{arm}/train", "supervised/train", "random/train")):
+            m = [_matrix(rows[k]["runs"], names, "aj") for k in (f"{arm}/train", "supervised/train", "random/train")]
+            out[f"share of C2 recovered by {c}"] = stats.share(*m)
+    out["selfsup (CRW) - identity features"] = four("selfsup/train", "identity")
+    out["selfsup (known warps) - identity features"] = four("warp/train", "identity")
     out["supervised - identity features"] = four("supervised/train", "identity")
     out["supervised - points-lk (built-in)"] = four("supervised/train", "points-lk")
     out["supervised - LK (tuned)"] = four("supervised/train", "lk-tuned")
@@ -125,8 +130,8 @@ def write_report(out: Path) -> dict:
     if rows:
         result["rows"] = summarise(rows, names)
         result["contrasts"] = contrasts(rows, names, result["plan"] or {})
-        pilots = {k: [r["val_aj"] for r in rows[k]["runs"]] for k in ("random/train", "supervised/train", "selfsup/train")
-                  if k in rows}
+        pilots = {k: [r["val_aj"] for r in rows[k]["runs"]] for k in ("random/train", "supervised/train", "selfsup/train",
+                                                                      "warp/train") if k in rows}
         sds = {k: float(np.std(v, ddof=1)) for k, v in pilots.items() if len(v) > 1}
         result["between_seed_sd_val_aj"] = sds
         if sds:
@@ -145,25 +150,30 @@ def write_report(out: Path) -> dict:
     tmp.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
     tmp.replace(out / "results.json")
     (out / "results.md").write_text(markdown(result))
-    export_checkpoints(out, result)
+    result["selfsup_checkpoint_arm"] = export_checkpoints(out, result)
     if rows:
         plots(result, out)
     return result
 
 
-def export_checkpoints(out: Path, r: dict) -> None:
-    """DIR/checkpoints/{random,selfsup,supervised}.pt: each main arm's seed of the best validation AJ."""
+def export_checkpoints(out: Path, r: dict) -> str | None:
+    """DIR/checkpoints/{random,selfsup,supervised}.pt: each main arm's seed of the best validation AJ;
+    selfsup.pt comes from the self-supervised arm (SELFSUP_ARMS) of the better mean validation AJ, whose
+    name is returned (its checkpoint's meta names it too)."""
     import shutil
 
-    for arm in LEARNED:
-        rid = f"{arm}/train"
-        row = (r.get("rows") or {}).get(rid)
+    rows = r.get("rows") or {}
+    ss = [a for a in SELFSUP_ARMS if f"{a}/train" in rows]
+    ss_arm = max(ss, key=lambda a: np.mean(rows[f"{a}/train"]["val_aj_per_seed"])) if ss else None
+    for name, arm in (("random", "random"), ("selfsup", ss_arm), ("supervised", "supervised")):
+        row = rows.get(f"{arm}/train")
         if not row:
             continue
         seeds = sorted(int(f.stem.rpartition("-s")[2]) for f in (out / "steps").glob(f"score-{arm}-train-s*.json"))
         best = seeds[int(np.argmax(row["val_aj_per_seed"]))]
         (out / "checkpoints").mkdir(exist_ok=True)
-        shutil.copyfile(out / "models" / f"{arm}-train-s{best}.pt", out / "checkpoints" / f"{arm}.pt")
+        shutil.copyfile(out / "models" / f"{arm}-train-s{best}.pt", out / "checkpoints" / f"{name}.pt")
+    return ss_arm
 
 
 def markdown(r: dict) -> str:
@@ -173,7 +183,7 @@ def markdown(r: dict) -> str:
         lines += [f"Test set: {len(r['test_videos'])} videos ({n_hold} of them the hold-out preset). "
                   "Mean over videos (and seeds) with 95 % bootstrap CI; TAP-Vid metrics at 256x256, first-frame queries.",
                   "", "| tracker | seeds | AJ | <δ avg | OA | AJ tissue tracks | AJ hold-out |", "|---|---|---|---|---|---|---|"]
-        order = list(BASELINES) + ["random/train", "selfsup/train", "supervised/train"]
+        order = list(BASELINES) + ["random/train", "selfsup/train", "warp/train", "supervised/train"]
         for rid in order + [k for k in r["rows"] if k not in order]:
             if rid in r["rows"]:
                 d = r["rows"][rid]

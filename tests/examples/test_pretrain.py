@@ -104,6 +104,36 @@ def test_random_walk_loss_of_constant_features_is_log_n(monkeypatch):
     assert float(loss) == pytest.approx(math.log(n_nodes), rel=1e-5)
 
 
+def test_warp_field_without_randomness_is_the_identity_grid():
+    src = ob.warp_field(5, 7, np.random.default_rng(0), rotation_deg=0, scale=0, shift_px=0, elastic_px=0)
+    ys, xs = np.mgrid[0:5, 0:7]
+    np.testing.assert_allclose(src, np.stack([xs, ys], -1), atol=1e-5)
+
+
+def test_apply_warp_of_a_known_shift():
+    """Source positions shifted by (+3, -1) px: warped[y, x] = frame[y - 1, x + 3], black where that is outside."""
+    frame = np.random.default_rng(1).integers(0, 256, (6, 9, 3), dtype=np.uint8)
+    ys, xs = np.mgrid[0:6, 0:9].astype(np.float32)
+    out = ob.apply_warp(frame, np.stack([xs + 3, ys - 1], -1))
+    np.testing.assert_array_equal(out[1:, :6], frame[:5, 3:])
+    assert not out[0].any() and not out[:, 6:].any()
+
+
+def test_warp_pairs_put_each_point_on_the_same_content():
+    """Each pair's source frame at its source points (bilinear) matches the warped frame at the warped
+    points (integer pixels), to the warp's uint8 rounding."""
+    rng = np.random.default_rng(2)
+    frames = [rng.integers(0, 256, (3, 40, 56, 3), dtype=np.uint8)]
+    for src_img, warped, p0, p1 in ob.warp_batch(frames, rng, 3):
+        assert p0.shape == p1.shape == (ob.SUP_POINTS, 2) and not np.allclose(p0, p1)
+        img = torch.from_numpy(src_img.astype(np.float32)).permute(2, 0, 1)
+        g = torch.as_tensor(p0)
+        grid = torch.stack([2 * g[:, 0] / (56 - 1) - 1, 2 * g[:, 1] / (40 - 1) - 1], -1)[None, None]
+        at_src = torch.nn.functional.grid_sample(img[None], grid, align_corners=True)[0, :, 0].T.numpy()
+        at_warped = warped[p1[:, 1].astype(int), p1[:, 0].astype(int)].astype(np.float32)
+        np.testing.assert_allclose(at_warped, at_src, atol=0.51)
+
+
 # --------------------------------------------------------------------------------------------------
 # statistics
 
@@ -166,7 +196,7 @@ def test_smoke_study_writes_every_output(smoke):
     rows = r["rows"]
     assert rows["points-oracle"]["aj"][0] == pytest.approx(1.0)
     for rid in ("points-static", "points-lk", "lk-tuned", "dis", "farneback", "rlof", "identity", "random/train",
-                "supervised/train", "selfsup/train", "selfsup/shift"):
+                "supervised/train", "selfsup/train", "warp/train", "selfsup/shift"):
         assert 0.0 <= rows[rid]["aj"][0] <= 1.0, rid
     c = r["contrasts"]
     assert set(c["ablations (feature off - on)"]) == {"image formation", "instruments", "organs", "deformation",
@@ -214,9 +244,10 @@ def test_self_supervised_data_reads_no_ground_truth(smoke, tmp_path):
     assert frames[0].dtype == np.uint8 and frames[0].shape[1:] == (96, 128, 3)
     net = Encoder()
     rng = np.random.default_rng(0)
-    loss = ob.crw_loss(net, ob.crw_batch(frames, rng, 2), rng)
-    loss.backward()
-    assert math.isfinite(float(loss))
+    for loss in (ob.crw_loss(net, ob.crw_batch(frames, rng, 2), rng),
+                 ob.supervised_loss(net, ob.warp_batch(frames, rng, 2), rng)):
+        loss.backward()
+        assert math.isfinite(loss.item())
     with pytest.raises(Exception, match="tracks.npz"):
         read_labelled(*folders[0])
 
@@ -256,5 +287,6 @@ def test_shipped_checkpoints_load_and_are_small(arm):
     path = CHECKPOINTS / f"{arm}.pt"
     net, head, meta = load_checkpoint(path)
     assert path.stat().st_size < 400_000
-    assert n_parameters(net) == n_parameters(Encoder()) and meta["arm"] == arm
+    assert n_parameters(net) == n_parameters(Encoder())
+    assert meta["arm"] in (("selfsup", "warp") if arm == "selfsup" else (arm,))  # the better self-supervised arm
     assert 0 < head.temperature and head.radius_cells >= 1
