@@ -146,11 +146,11 @@ def write_report(out: Path) -> dict:
     if real.is_file():
         result["real_clip_proxies"] = json.loads(real.read_text())
     result["finished_steps"] = sorted(p.stem for p in steps.glob("*.json")) if steps.is_dir() else []
+    result["selfsup_checkpoint_arm"] = export_checkpoints(out, result)
     tmp = out / "results.json.tmp"
     tmp.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
     tmp.replace(out / "results.json")
     (out / "results.md").write_text(markdown(result))
-    result["selfsup_checkpoint_arm"] = export_checkpoints(out, result)
     if rows:
         plots(result, out)
     return result
@@ -206,12 +206,15 @@ def markdown(r: dict) -> str:
             lines += ["", "Between-seed SD of validation AJ: " + ", ".join(
                 f"{k.split('/')[0]} {v:.4f}" for k, v in r["between_seed_sd_val_aj"].items())
                 + f"; seeds needed per arm for Δ = 0.02 AJ: {r.get('seeds_needed')}"]
+        if r.get("selfsup_checkpoint_arm"):
+            lines += ["", f"checkpoints/selfsup.pt: the {LEARNED[r['selfsup_checkpoint_arm']]} arm "
+                          "(the self-supervised arm of the better mean validation AJ), its best validation seed"]
     if "real_clip_proxies" in r:
         lines += ["", "Real clip proxies (never tuned on; a tracker that does not move has |Δy| = 0):", "",
                   "| tracker | warp <δ avg | left→right median |Δy| px | left→right share |Δy| < 1 px |", "|---|---|---|---|"]
         for k, v in r["real_clip_proxies"].items():
             if isinstance(v, dict):
-                lines.append(f"| {k} | {v['warp_delta_avg']:.3f} | {v['lr_dy_median_px']:.2f} | {v['lr_dy_within_1px']:.3f} |")
+                lines.append(f"| {'selfsup (CRW)' if k == 'selfsup' else k} | {v['warp_delta_avg']:.3f} | {v['lr_dy_median_px']:.2f} | {v['lr_dy_within_1px']:.3f} |")
     return "\n".join(lines) + "\n"
 
 
