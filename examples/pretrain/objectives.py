@@ -21,8 +21,9 @@ warp        known-warp self-supervision (the synthetic-warp correspondence signa
             2016 and Rocco et al. 2017): one rendered frame and a copy of it warped by a random warp that
             this code draws (rotation, scale, shift and a smooth elastic field), so the correspondence is
             known exactly without reading any ground truth; each image gets its own colour jitter, and
-            the pair is trained with the supervised arm's loss (the head's own window softmax and soft-argmax). Collapse
-            cannot pay: constant features give a uniform window softmax, whose cross-entropy is log K.
+            the pair is trained with the supervised arm's loss (the head's own window softmax and
+            soft-argmax). Collapse cannot pay: constant features give a uniform window softmax, whose
+            cross-entropy is log K.
 """
 
 from __future__ import annotations
