@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from examples.pretrain import stats
+from examples.pretrain.study import FEATURE_ARM
 
 BASELINES = {"points-oracle": "oracle (GT replay)", "points-static": "static", "points-lk": "points-lk (built-in)",
              "lk-tuned": "LK (tuned on val)", "dis": "DIS flow + FB check", "farneback": "Farneback flow + FB check",
@@ -105,11 +106,12 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
     out["supervised - points-lk (built-in)"] = four("supervised/train", "points-lk")
     out["supervised - LK (tuned)"] = four("supervised/train", "lk-tuned")
     pp = plan.get("ablation_per_preset")
-    base = "selfsup/train" if pp == plan.get("train_per_preset") else f"selfsup/train/{pp}pp"
+    a = FEATURE_ARM
+    base = f"{a}/train" if pp == plan.get("train_per_preset") else f"{a}/train/{pp}pp"
     base = base if base in rows else None  # the pool's slice of the ablation sets' size
-    out["C3 shift: default preset - test presets"] = four("selfsup/shift", base) if base else None
+    out["C3 shift: default preset - test presets"] = four(f"{a}/shift", base) if base else None
     out["ablations (feature off - on)"] = {k.split("/")[1][3:].replace("-", " "): four(k, base)
-                                           for k in rows if k.startswith("selfsup/no-") and base}
+                                           for k in rows if k.startswith(f"{a}/no-") and base}
     return out
 
 
@@ -139,7 +141,7 @@ def write_report(out: Path) -> dict:
             result["seeds_needed"] = stats.seeds_needed(sigma, 0.02) if sigma > 0 else 1
         result["scaling"] = {k: {"train_videos": rows[k]["runs"][0]["fit"]["train_videos"],
                                  "aj": result["rows"][k]["aj"]}
-                             for k in rows if k.startswith("selfsup/train") and "fit" in rows[k]["runs"][0]}
+                             for k in rows if k.startswith(f"{FEATURE_ARM}/train") and "fit" in rows[k]["runs"][0]}
         result["curves"] = {f"{k} s{s}": r["fit"]["curves"] for k, row in rows.items() if k.split("/")[0] != "random"
                             for s, r in zip(row.get("seeds", []), row["runs"]) if "fit" in r}
     real = steps / "real-proxies.json"
@@ -231,7 +233,7 @@ def plots(r: dict, out: Path) -> None:
         x = [p[0] for p in pts]
         y = np.array([p[1] for p in pts])
         ax.errorbar(x, y[:, 0], yerr=[y[:, 0] - y[:, 1], y[:, 2] - y[:, 0]], marker="o", capsize=3,
-                    label=LEARNED["selfsup"])
+                    label=LEARNED[FEATURE_ARM])
         for rid, style in (("random/train", "k--"), ("supervised/train", "g-."), ("lk-tuned", "b:")):
             if rid in rows:
                 ax.axhline(rows[rid]["aj"][0], linestyle=style[1:], color=style[0], label=rows[rid]["label"])

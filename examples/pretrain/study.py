@@ -54,6 +54,9 @@ ABLATIONS = {  # generator feature -> the spec keys that turn it off
 }
 DELTA_AJ = 0.02
 OBJECTIVES = {"supervised": "supervised", "selfsup": "crw", "warp": "warp"}  # learned arm -> its objective
+# the self-supervised arm that the scaling, ablation and domain-shift steps train: the known-warp one, chosen
+# after the pilot, where the random walk never left its initial weights (docs/pretraining.md says so)
+FEATURE_ARM = "warp"
 SEEDS = {"test": 100, "val": 200, "train": 300, "shift": 400}  # + preset index; disjoint sets
 
 
@@ -341,12 +344,12 @@ class Study:
         for k in p.scaling_per_preset:
             if k != p.train_per_preset:
                 for s in seeds:
-                    self.learned("selfsup", s, per_preset=k)
+                    self.learned(FEATURE_ARM, s, per_preset=k)
         for s in seeds:
             for abl in ABLATIONS:
-                self.learned("selfsup", s, "no-" + abl.replace(" ", "-"))
-            self.learned("selfsup", s, "shift")
-            self.learned("selfsup", s, per_preset=p.ablation_per_preset)
+                self.learned(FEATURE_ARM, s, "no-" + abl.replace(" ", "-"))
+            self.learned(FEATURE_ARM, s, "shift")
+            self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset)
         for s in range(p.pilot_seeds, n):
             for arm in ("random", "supervised", "selfsup", "warp"):
                 self.learned(arm, s)

@@ -196,7 +196,7 @@ def test_smoke_study_writes_every_output(smoke):
     rows = r["rows"]
     assert rows["points-oracle"]["aj"][0] == pytest.approx(1.0)
     for rid in ("points-static", "points-lk", "lk-tuned", "dis", "farneback", "rlof", "identity", "random/train",
-                "supervised/train", "selfsup/train", "warp/train", "selfsup/shift"):
+                "supervised/train", "selfsup/train", "warp/train", "warp/shift"):
         assert 0.0 <= rows[rid]["aj"][0] <= 1.0, rid
     c = r["contrasts"]
     assert set(c["ablations (feature off - on)"]) == {"image formation", "instruments", "organs", "deformation",
