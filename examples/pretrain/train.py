@@ -53,8 +53,8 @@ def train(cfg: TrainConfig, train_data, val, log=print) -> tuple[Encoder, dict]:
         curves["val_aj"].append(aj)
         curves["seconds"].append(round(time.perf_counter() - t0, 1))
         if log:
-            log(f"  {cfg.objective} seed {cfg.seed} step {step}: train loss "
-                f"{curves['train_loss'][-1] if losses else float('nan'):.4f}, val AJ {aj:.4f}")
+            loss = f"{curves['train_loss'][-1]:.4f}" if losses else "- (before training)"
+            log(f"  {cfg.objective} seed {cfg.seed} step {step}: train loss {loss}, val AJ {aj:.4f}")
         return aj
 
     best_aj = validate(0, [])
