@@ -64,16 +64,11 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
                  on_frames: Callable[[int], None] = lambda n: None) -> None:
     """Render video `index` of the dataset into the folder `final`, atomically, with what `outputs` asks
     for. on_frames(n): n frames done (negative when a redraw starts the video again)."""
-    n_keypoints, variant, n_tracks, with_dense = outputs.n_keypoints, outputs.variant, outputs.n_tracks, outputs.with_dense
     from synthsurg.render.optics import Endoscope
-    from synthsurg.render.renderer import MitsubaRenderer
 
-    world = build_world(spec, seed, index)
+    n_keypoints = outputs.n_keypoints
+    world, rect, views, renderer = _scene(spec, seed, index, spec.video.spp, outputs.variant)
     rig = world.rig
-    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
-    views = (ideal_view(rig.k_left, rig.d_left, rig.width_px, rig.height_px),
-             ideal_view(rig.k_right, rig.d_right, rig.width_px, rig.height_px))
-    renderer = MitsubaRenderer(world, views, spec.video.spp, variant)
 
     def endoscope(smoke: int) -> Endoscope:
         return Endoscope(spec.optics, views, spec.video.stack, rig.width_px, rig.height_px, spec.video.fps_hz,
@@ -82,7 +77,7 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
     names = tuple(f"gt_rectified_{k}.yaml" for k in range(n_keypoints))
     info = VideoInfo(spec.video.stack, rig.width_px, rig.height_px, VIDEO_NAME, names)
     need = scored_frames_needed(spec)
-    track_points = track_points_for(world, rect, n_tracks, seed, index, renderer.update, renderer.surface_hits)
+    track_points = track_points_for(world, rect, outputs.n_tracks, seed, index, renderer.update, renderer.surface_hits)
     for attempt in range(MAX_DRAWS):
         points, smoke = draw(world, renderer, rect, n_keypoints, seed, index, attempt)
         if len(points) < n_keypoints:
@@ -95,7 +90,7 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
         truth = VideoTruth(world, rect, points, smoke, track_points)
         try:
             with atomic_folder(final) as folder:
-                keypoints, tracks = _frames(world, renderer, rect, truth, endoscope(smoke), folder, with_dense,
+                keypoints, tracks = _frames(world, renderer, rect, truth, endoscope(smoke), folder, outputs.with_dense,
                                             on_frames)
                 keypoints = keep(spec, keypoints, n_keypoints)
                 if not scorable(keypoints, need):
@@ -106,6 +101,18 @@ def render_video(spec: SceneSpec, seed: int, index: int, final: Path, video_id: 
             on_frames(-spec.video.n_frames)
     raise InputError(f"video {video_id}: no keypoint with an anchor and {need} clear frames after it in "
                      f"{MAX_DRAWS} draws (preset {spec.name}); try a longer video or a smaller truth.min_scored_fraction")
+
+
+def _scene(spec: SceneSpec, seed: int, index: int, spp: int, variant: str):
+    """Video `index`'s world, its rectification, the two ideal views and a renderer of them."""
+    from synthsurg.render.renderer import MitsubaRenderer
+
+    world = build_world(spec, seed, index)
+    rig = world.rig
+    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
+    views = (ideal_view(rig.k_left, rig.d_left, rig.width_px, rig.height_px),
+             ideal_view(rig.k_right, rig.d_right, rig.width_px, rig.height_px))
+    return world, rect, views, MitsubaRenderer(world, views, spp, variant)
 
 
 def draw(world: World, renderer, rect: Rectification, n_keypoints: int, seed: int, index: int, attempt: int
@@ -144,14 +151,7 @@ def drawn_labels(spec: SceneSpec, seed: int, index: int, n_keypoints: int = 1, v
                  ) -> list[KeypointTruth]:
     """The keypoints video `index` keeps and their truth, as render_video finds them, from the ray casts
     alone (no image rendered): for what a dataset's labels will be (its events, its statistics)."""
-    from synthsurg.render.renderer import MitsubaRenderer
-
-    world = build_world(spec, seed, index)
-    rig = world.rig
-    rect = stereo_rectify(rig.calibration(), rig.width_px, rig.height_px)
-    views = (ideal_view(rig.k_left, rig.d_left, rig.width_px, rig.height_px),
-             ideal_view(rig.k_right, rig.d_right, rig.width_px, rig.height_px))
-    renderer = MitsubaRenderer(world, views, 1, variant)
+    world, rect, _, renderer = _scene(spec, seed, index, 1, variant)
     for attempt in range(MAX_DRAWS):
         points, smoke = draw(world, renderer, rect, n_keypoints, seed, index, attempt)
         if len(points) < n_keypoints:
