@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import fcntl
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -107,7 +108,29 @@ class Study:
         self.out, self.plan, self.device, self.variant = Path(out), plan, device, variant
         self.real_clip = real_clip
         self.work_done = 0  # steps actually run (not skipped) in this process
+        self.held_elsewhere: list[str] = []  # units another process of this study was running
         self._cache: dict = {}
+        self._locks: dict[str, object] = {}
+
+    def claim(self, unit: str) -> bool:
+        """Take the lock of one unit of work (a learned run or a baseline) for this process; False when
+        another process of the study holds it (it runs the unit, and this one moves on)."""
+        if unit in self._locks:
+            return True
+        (self.out / "steps").mkdir(parents=True, exist_ok=True)
+        f = open(self.out / "steps" / f".{unit}.lock", "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            self.held_elsewhere.append(unit)
+            log(f"{unit}: another process of the study is running it")
+            return False
+        self._locks[unit] = f  # released when the process ends
+        return True
+
+    def done(self, *steps: str) -> bool:
+        return all((self.out / "steps" / f"{name}.json").is_file() for name in steps)
 
     # -- steps ------------------------------------------------------------------------------------
     def step(self, name: str, fn):
@@ -262,13 +285,16 @@ class Study:
                     "val_grid": [{**grid[i], "val_aj": float(np.mean(v))} for i, v in val.items()],
                     "test": ev.score_factory(fac(grid[best]), self.points_videos("test"))}
 
+        if not self.done(f"baseline-{name}") and not self.claim(f"baseline-{name}"):
+            return None
         return self.step(f"baseline-{name}", run)
 
     def train_set_data(self, arm: str, train_set: str, per_preset: int | None):
         return self.labelled(train_set, per_preset) if arm == "supervised" else self.frames_only(train_set, per_preset)
 
-    def learned(self, arm: str, seed: int, train_set: str = "train", per_preset: int | None = None) -> dict:
-        """Train (or, for `random`, only initialise) one encoder, tune its head on val, score it on test."""
+    def learned(self, arm: str, seed: int, train_set: str = "train", per_preset: int | None = None) -> dict | None:
+        """Train (or, for `random`, only initialise) one encoder, tune its head on val, score it on test.
+        None when another process of the study is running it."""
         from examples.pretrain import evaluate as ev
         from examples.pretrain.model import HeadConfig, load_checkpoint, n_parameters, save_checkpoint
         from examples.pretrain.train import TrainConfig, init_encoder, train
@@ -277,6 +303,8 @@ class Study:
             per_preset = None  # the whole pool
         tag = f"{arm}-{train_set}{'' if per_preset is None else f'-{per_preset}pp'}-s{seed}"
         ckpt = self.out / "models" / f"{tag}.pt"
+        if not self.done(f"train-{tag}", f"score-{tag}") and not self.claim(tag):
+            return None
 
         def fit():
             p = self.plan
@@ -308,14 +336,15 @@ class Study:
     def seeds_for(self, arms_runs: dict[str, list[dict]]) -> tuple[float, int]:
         from examples.pretrain.stats import seeds_needed
 
-        sds = [float(np.std([r["val_aj"] for r in runs], ddof=1)) for runs in arms_runs.values() if len(runs) > 1]
+        vals = [[r["val_aj"] for r in runs if r is not None] for runs in arms_runs.values()]
+        sds = [float(np.std(v, ddof=1)) for v in vals if len(v) > 1]
         sigma = max(sds) if sds else 0.0
         return sigma, seeds_needed(sigma, DELTA_AJ)
 
     def run(self, part: str = "all") -> None:
-        """Every step, most important first. part `selfsup`, `warp` or `supervised`: only that arm's pilot seeds;
-        `main`: everything else (three processes can share a machine: the steps they run are disjoint, and
-        a set another one is rendering is waited for)."""
+        """Every step, most important first. Several processes can share one study folder: each skips the
+        learned runs and baselines another one holds, and waits for a set another one is rendering. part
+        `selfsup`, `warp` or `supervised`: only that arm's pilot seeds; `main`: everything else."""
         p = self.plan
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "commit.txt").write_text(git_commit() + "\n")
@@ -335,7 +364,7 @@ class Study:
         for b in ("identity", "lk-tuned", "dis", "farneback"):
             self.baseline(b)
         if self.real_clip is not None and all((self.out / "steps" / f"score-{a}-train-s0.json").is_file()
-                                              for a in ("random", "supervised", "selfsup")):
+                                              for a in ("random", "supervised", "selfsup", "warp")):
             self.step("real-proxies", lambda: self.real_proxies())
         sigma, n = self.seeds_for(main)
         n = min(max(n, p.pilot_seeds), p.max_seeds)
@@ -359,7 +388,7 @@ class Study:
         from examples.pretrain.real_proxies import run_proxies
 
         ckpts = {}
-        for arm in ("random", "supervised", "selfsup"):
+        for arm in ("random", "supervised", "selfsup", "warp"):
             runs = {f.stem.rpartition("-s")[2]: json.loads(f.read_text())["val_aj"]
                     for f in (self.out / "steps").glob(f"score-{arm}-train-s*.json")}
             if runs:
@@ -386,15 +415,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--real-clip", type=Path, default=ROOT / "tests" / "format" / "real_clip",
                     help="real stereo clip folder (video.mp4, calibration.yaml) for the proxies")
     ap.add_argument("--max-seeds", type=int, help="cap on the seeds per arm (default: the plan's)")
-    ap.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="processes sharing the study's steps (default 1; each takes the runs no other one holds)")
+    ap.add_argument("--threads", type=int, help="torch threads per process (default: the cores / --jobs)")
     ap.add_argument("--report-only", action="store_true", help="only write the report from the finished steps")
     ap.add_argument("--part", choices=("all", "main", "selfsup", "warp", "supervised"), default="all",
                     help="run a share of the steps, for processes at once (selfsup, warp, supervised: that arm's pilot "
                          "seeds; main: the rest)")
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs {args.jobs}: must be at least 1")
     import torch
 
-    torch.set_num_threads(args.threads)
+    torch.set_num_threads(args.threads or max(1, (os.cpu_count() or 1) // args.jobs))
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         print(f"error: --device {args.device}: torch sees no CUDA device", file=sys.stderr)
         return 2
@@ -403,8 +436,20 @@ def main(argv: list[str] | None = None) -> int:
         plan = replace(plan, max_seeds=args.max_seeds)
     study = Study(args.out, plan, args.device, args.variant, args.real_clip)
     t0 = time.perf_counter()
+    helpers = []
+    if not args.report_only and args.jobs > 1:  # the same command in jobs - 1 more processes, one step each at a time
+        rest = list(argv if argv is not None else sys.argv[1:])
+        cmd = [sys.executable, "-m", "examples.pretrain.study", *rest, "--jobs", "1",
+               "--threads", str(args.threads or max(1, (os.cpu_count() or 1) // args.jobs))]
+        helpers = [subprocess.Popen(cmd, cwd=ROOT) for _ in range(args.jobs - 1)]
     if not args.report_only:
         study.run(args.part)
+        failed = [h.args for h in helpers if h.wait() != 0]
+        if failed:
+            print(f"error: {len(failed)} of the study's other processes failed (their log is above)", file=sys.stderr)
+            return 1
+        if helpers:
+            study.run(args.part)  # anything a process skipped while another held it is finished now
     from examples.pretrain.report import write_report
 
     write_report(args.out)

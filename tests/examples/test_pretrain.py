@@ -229,6 +229,14 @@ def test_step_runs_once(tmp_path):
     assert not list((tmp_path / "steps").glob("*.tmp"))
 
 
+def test_a_unit_another_process_holds_is_skipped(tmp_path):
+    """Two studies on one folder (as two processes of --jobs 2): the second skips the run the first holds."""
+    first, second = Study(tmp_path, SMOKE), Study(tmp_path, SMOKE)
+    assert first.claim("warp-train-s0") and first.claim("warp-train-s0")
+    assert second.learned("warp", 0) is None and second.held_elsewhere == ["warp-train-s0"]
+    assert second.claim("warp-train-s1") and second.work_done == 0
+
+
 def test_self_supervised_data_reads_no_ground_truth(smoke, tmp_path):
     """Every GT file of a training set deleted: the self-supervised loader and a training step still work,
     the labelled reader does not."""
