@@ -195,7 +195,9 @@ def cmd_points(args: argparse.Namespace) -> int:
     if args.json:
         out = ps.to_json(scores, total_scores, args.mode, args.native_px, source, errors,
                          tissue={v.name: t for v, (_, _, _, t) in zip(videos, done)},
-                         presets=_presets(config.path.parent))
+                         presets=_presets(config.path.parent),
+                         worst=ps.worst_video(scores, {v.name: pred for v, (pred, _, _, _) in zip(videos, done)},
+                                              {v.name: v.tracks for v in videos}, args.mode))
         atomic_write_text(Path(args.json), json.dumps(out, indent=2) + "\n")
     return 3 if errors else 0
 

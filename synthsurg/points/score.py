@@ -581,15 +581,38 @@ def table(per_video: Sequence[VideoScore], total: Mapping[str, float], mode: str
     return "\n".join(lines)
 
 
-SCHEMA_VERSION = 2
-"""The layout of `points --json` (docs/report.md); 2 added the tissue-only scores and the presets."""
+SCHEMA_VERSION = 3
+"""The layout of `points --json` (docs/report.md); 2 added the tissue-only scores and the presets, 3 the
+worst video's predicted tracks."""
+WORST_POINTS = 64
+"""`points --json` keeps the predictions of this many of the worst video's queries (evenly spaced over its
+queries): what the report's overlay clip draws."""
+
+
+def worst_video(per_video: Sequence[VideoScore], preds: Mapping[str, Mapping[str, np.ndarray]],
+                tracks: Mapping[str, Mapping[str, np.ndarray]], mode: str, k: int = WORST_POINTS) -> dict | None:
+    """The video of lowest AJ and, for up to k of its queries, the GT track and query frame of each and
+    its predicted left-view track (x, y rectified px, null where not finite; occluded 0/1): the JSON's
+    `worst_video`. None when no video has an AJ."""
+    scored = [v for v in per_video if not math.isnan(v.metrics.get("aj", math.nan))]
+    if not scored:
+        return None
+    v = min(scored, key=lambda s: s.metrics["aj"])
+    q = queries(tracks[v.name]["occluded_left"], mode)
+    pick = np.unique(np.linspace(0, len(q) - 1, min(k, len(q))).round().astype(np.int64))
+    pts = np.round(np.asarray(preds[v.name]["points_left"], np.float64)[q.rows[pick]], 2)
+    xy = [[[float(x), float(y)] if math.isfinite(x) and math.isfinite(y) else None for x, y in row] for row in pts]
+    occ = np.asarray(preds[v.name]["occluded_left"]).astype(bool)[q.rows[pick]].astype(int).tolist()
+    return {"video": v.name, "aj": float(v.metrics["aj"]), "track": q.track[pick].tolist(),
+            "query_frame": q.frame[pick].tolist(), "points_left": xy, "occluded_left": occ}
 
 
 def to_json(per_video: Sequence[VideoScore], total: Mapping[str, float], mode: str, native_px: bool,
             source: str, tracker_errors: Sequence[str] = (), tissue: Mapping[str, Mapping[str, float]] | None = None,
-            presets: Mapping[str, str] | None = None) -> dict:
+            presets: Mapping[str, str] | None = None, worst: dict | None = None) -> dict:
     """Every number of the table and each threshold's; with `tissue` (video -> tissue_scores) those and
-    their mean over the videos that have a tissue query (their count: n_videos); `presets`: video -> the preset it was generated with (a generated dataset)."""
+    their mean over the videos that have a tissue query (their count: n_videos); `presets`: video -> the
+    preset it was generated with (a generated dataset); `worst`: worst_video's record."""
     def clean(d):
         return {k: (None if isinstance(v, float) and math.isnan(v) else int(v) if k.startswith("n_") else v)
                 for k, v in d.items()}
@@ -602,6 +625,8 @@ def to_json(per_video: Sequence[VideoScore], total: Mapping[str, float], mode: s
                          "overall": clean(overall) | {"n_videos": len(scored)}}
     if presets:
         out["presets"] = dict(presets)
+    if worst is not None:
+        out["worst_video"] = worst
     return out | {
         "mode": mode, "source": source,
         "tapvid_thresholds_px": list(pm.TAPVID_THRESHOLDS_PX),

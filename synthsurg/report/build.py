@@ -9,7 +9,7 @@ from pathlib import Path
 from synthsurg.errors import InputError
 from synthsurg.files import atomic_write_text
 from synthsurg.report import plots
-from synthsurg.report.overlay import overlay_clip, worst_video
+from synthsurg.report.overlay import overlay_clip, points_overlay_clip, worst_video
 from synthsurg.report.results import BoxResult, PointResult, read_results
 
 IMG = "img"  # the folder under --out that holds the figures and clips
@@ -161,6 +161,28 @@ def overlay_section(results: list[BoxResult], dataset: Path, out: Path) -> tuple
     return "\n".join(parts), marks
 
 
+def points_overlay_section(results: list[PointResult], dataset: Path, out: Path) -> tuple[str, dict[str, list[dict]]]:
+    parts = ["<h2>Worst video of each point tracker</h2>",
+             '<p class="note">Left rectified view. Green: ground truth; magenta: the tracker, joined to its ground '
+             "truth; red once the point is lost (16 px or more off at 256x256, or called occluded while visible). "
+             "A red border marks a frame where points are first lost (held longer).</p>"]
+    marks = {}
+    for i, r in enumerate(results):
+        w = r.data.get("worst_video")
+        if w is None:
+            parts.append(f"<p>{html.escape(r.label)}: no worst video in its result file (no scored video, or "
+                         "written before schema_version 3).</p>")
+            continue
+        name = f"points_overlay_{i}.gif"
+        marks[r.label] = points_overlay_clip(dataset, w, out / IMG / name, r.label)
+        lost = sum(int(m["kind"].split()[0]) for m in marks[r.label])
+        caption = (f"{r.label}: {w['video']} (AJ {w['aj']:.3f}), {len(w['track'])} of its queries; {lost} lost"
+                   + (f", first on frame {marks[r.label][0]['frame']}" if marks[r.label] else ""))
+        parts.append(f'<figure><img src="{IMG}/{name}" alt="{html.escape(caption)}">'
+                     f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+    return "\n".join(parts), marks
+
+
 def _written_here(out: Path) -> bool:
     """Whether out/index.html is a page this module wrote."""
     try:
@@ -194,6 +216,10 @@ def build_report(paths: list[Path], out: Path, dataset: Path | None = None) -> t
     if dataset is not None and boxes:
         section, marks = overlay_section(boxes, dataset, out)
         body.append(section)
+    if dataset is not None and points:
+        section, point_marks = points_overlay_section(points, dataset, out)
+        body.append(section)
+        marks |= point_marks
     page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">{GENERATOR}<title>synthsurg report</title>'
             f"<style>{STYLE}</style><script>{HEAD_SCRIPT}</script></head>\n<body>\n" + "\n".join(body)
             + f"\n<script>{SCRIPT}</script>\n</body></html>\n")

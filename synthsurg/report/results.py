@@ -14,7 +14,7 @@ from synthsurg.surgt import report as surgt_report
 SUBSETS = ("validation", "test")
 # the oldest layouts read: each writer's own (boxes: the per-anchor records and the EAO curve)
 BOX_SCHEMA_VERSION = surgt_report.SCHEMA_VERSION
-POINTS_SCHEMA_VERSION = points_score.SCHEMA_VERSION
+POINTS_SCHEMA_VERSION = 2  # 3 added worst_video, which the report reads where present
 BOX_NUMBERS = ("rob_2d", "acc_2d", "err_2d", "rob_3d", "err_3d", "eao", "n_frames_rob")  # a number or null each
 ANCHOR_FRAMES = ("anchor", "init_frame", "first_frame", "fail_2d_frame", "fail_3d_frame")  # "anchor" never null
 
@@ -158,6 +158,31 @@ def _check_points(path: Path, d: dict) -> None:
     presets = d.get("presets", {})
     _need(path, isinstance(presets, dict) and all(isinstance(p, str) for p in presets.values()), "presets",
           "a mapping of video to preset name")
+    if "worst_video" in d:
+        _check_worst(path, d["worst_video"], d["videos"])
+
+
+def _check_worst(path: Path, w, videos: dict) -> None:
+    """points --json's worst_video: the tracks the overlay draws (points_score.worst_video)."""
+    _need(path, isinstance(w, dict), "worst_video", "a mapping")
+    _need(path, w.get("video") in videos, "worst_video.video", "one of the videos scored")
+    _need(path, _is_num(w.get("aj")), "worst_video.aj", "a number")
+    k = None
+    for key in ("track", "query_frame", "points_left", "occluded_left"):
+        _need(path, isinstance(w.get(key), list) and len(w[key]) == (len(w["track"]) if k is None else k),
+              f"worst_video.{key}", "a list, one entry per recorded query")
+        k = len(w[key])
+    for key in ("track", "query_frame"):
+        _need(path, all(isinstance(x, int) and x >= 0 for x in w[key]), f"worst_video.{key}", "frame or track numbers")
+    n_frames = {len(row) for key in ("points_left", "occluded_left") for row in w[key] if isinstance(row, list)}
+    _need(path, all(isinstance(row, list) for key in ("points_left", "occluded_left") for row in w[key])
+          and len(n_frames) <= 1, "worst_video.points_left and occluded_left", "lists of one length (the frames)")
+    for i, row in enumerate(w["points_left"]):
+        _need(path, all(p is None or (isinstance(p, list) and len(p) == 2 and all(map(_is_num, p))) for p in row),
+              f"worst_video.points_left[{i}]", "null or [x, y] per frame")
+    for i, row in enumerate(w["occluded_left"]):
+        _need(path, all(x in (0, 1) and not isinstance(x, float) for x in row), f"worst_video.occluded_left[{i}]",
+              "0 or 1 per frame")
 
 
 def read_results(paths: list[Path]) -> list[BoxResult | PointResult]:

@@ -247,6 +247,30 @@ def test_predictions_file_scores_and_writes_json(toy, tmp_path, capsys):
     assert d["tracker_errors"] == []
 
 
+def test_the_json_keeps_the_worst_videos_predicted_tracks(toy, tmp_path):
+    """case_2/1 is the worse video (its track 2 stays put); 2 of its 4 queries are kept: tracks 0 and 3
+    (evenly spaced), each from frame 0, with its predicted positions (NaN as null) and occlusion."""
+    gt = toy_tracks(12)
+    bad = exact(gt, right=False)
+    bad["points_left"][2] = bad["points_left"][2, 0]
+    bad["points_left"][3, 5] = np.nan
+    bad["occluded_left"][3, 5:7] = True
+    f = predictions_file(tmp_path / "p.npz", {"case_1/1": exact(gt, right=False), "case_2/1": bad})
+    out = tmp_path / "s.json"
+    assert main(["points", str(toy), "--predictions", str(f), "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["schema_version"] == 3
+    w = ps.worst_video([ps.VideoScore(n, m, ()) for n, m in d["videos"].items()],
+                       {"case_1/1": exact(gt), "case_2/1": bad}, {"case_1/1": gt, "case_2/1": gt}, "first", k=2)
+    assert w == d["worst_video"] | {"track": [0, 3], "query_frame": [0, 0], "points_left": w["points_left"],
+                                    "occluded_left": w["occluded_left"]}
+    assert w["video"] == "case_2/1" and w["aj"] == d["videos"]["case_2/1"]["aj"] < 1.0
+    assert w["points_left"][0] == [[20.0 + t, 14.0] for t in range(12)]
+    assert w["points_left"][1][4:7] == [[24.0, 50.0], None, [26.0, 50.0]]
+    assert w["occluded_left"][1] == [0] * 5 + [1, 1] + [0] * 5
+    assert d["worst_video"]["track"] == [0, 1, 2, 3]  # the default keeps up to 64: all 4
+
+
 def test_predictions_without_right_view_give_no_3d(toy, tmp_path, capsys):
     gt = toy_tracks(12, occluded={1: range(3, 6)})
     f = predictions_file(tmp_path / "p.npz", {"case_1/1": exact(gt, False), "case_2/1": exact(gt, False)})

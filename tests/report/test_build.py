@@ -13,7 +13,7 @@ from PIL import Image
 
 from synthsurg.cli import main
 from synthsurg.report.build import build_report
-from synthsurg.report.overlay import FAIL_BGR, overlay_clip, worst_video
+from synthsurg.report.overlay import FAIL_BGR, lost_frames, overlay_clip, worst_video
 from synthsurg.surgt.toy import moving_gt, write_dataset
 
 N = 40
@@ -174,6 +174,36 @@ def test_points_results_give_the_tapvid_section(tmp_path):
     for name in ("points_curves.png", "points_aj_groups.png", "points_tissue.png"):
         assert f"img/{name}" in text
     assert "points-static" in text and "<th>AJ tissue</th>" in text
+
+
+def test_a_lost_point_is_marked_in_the_points_overlay(tmp_path):
+    """Toy tracks (96x64 px, 4 tracks, 1 px per frame): the predictions are exact but track 1 jumps 30 px
+    right from frame 5 (80 px at 256x256, past 16) and track 2 is called occluded from frame 8 while
+    visible; track 3 is 5 px off from frame 2 (13.3 px at 256x256: not lost)."""
+    from synthsurg.points import score as ps
+    from tests.points.toy_tracks import toy_tracks, write_toy_points
+
+    root = write_toy_points(tmp_path / "ds", n=12)
+    gt = toy_tracks(12)
+    pred = {"points_left": gt["points_left"].astype(np.float64), "occluded_left": gt["occluded_left"].copy()}
+    pred["points_left"][1, 5:, 0] += 30
+    pred["occluded_left"][2, 8:] = True
+    pred["points_left"][3, 2:, 0] += 5
+    ps.write_predictions(tmp_path / "p.npz", {"case_1/1": pred})
+    out = tmp_path / "s.json"
+    assert main(["points", str(root), "--predictions", str(tmp_path / "p.npz"), "--json", str(out)]) == 0
+    w = json.loads(out.read_text())["worst_video"]
+    assert lost_frames(w, gt["points_left"], gt["occluded_left"], 96, 64).tolist() == [-1, 5, 8, -1]
+    page, marks = build_report([out], tmp_path / "rep", root)
+    assert marks["s"] == [{"frame": 5, "kind": "1 point lost"}, {"frame": 8, "kind": "1 point lost"}]
+    assert 'src="img/points_overlay_0.gif"' in page.read_text()
+    gif = Image.open(tmp_path / "rep" / "img" / "points_overlay_0.gif")
+    borders = []
+    for i in range(gif.n_frames):
+        gif.seek(i)
+        rgb = np.asarray(gif.convert("RGB")).astype(int)
+        borders.append(bool(np.all(np.abs(rgb[1:3, rgb.shape[1] // 2] - FAIL_BGR[::-1]) < 40)))
+    assert gif.n_frames == 12 and [i for i, b in enumerate(borders) if b] == [5, 8]
 
 
 # ---------------------------------------------------------------------------------------------- browser

@@ -19,6 +19,9 @@ BOXES = {"schema_version": surgt_report.SCHEMA_VERSION, "tracker": "t", "test": 
 POINTS = {"schema_version": points_score.SCHEMA_VERSION, "source": "tracker lk", "tapvid_thresholds_px": [1, 2],
           "overall": {"aj": 0.5, "n_queries": 3}, "videos": {"case_1/1": {"aj": None}}}
 
+WORST = {"video": "case_1/1", "aj": 0.25, "track": [0], "query_frame": [0], "points_left": [[[1.0, 2.0], None]],
+         "occluded_left": [[0, 1]]}
+
 
 def write(tmp_path, d):
     path = tmp_path / "r.json"
@@ -29,6 +32,7 @@ def write(tmp_path, d):
 def test_good_files_are_read(tmp_path):
     assert read_result(write(tmp_path, BOXES)).label == "t"
     assert read_result(write(tmp_path, POINTS)).label == "lk"
+    assert read_result(write(tmp_path, POINTS | {"worst_video": WORST})).data["worst_video"] == WORST
 
 
 def anchor_of(d):
@@ -68,10 +72,16 @@ def test_a_bad_evaluate_file_names_the_field(tmp_path, change, field):
     (lambda d: d.__setitem__("tapvid_thresholds_px", [1, None]), "tapvid_thresholds_px must be a list of numbers"),
     (lambda d: d.__setitem__("tissue", {"overall": {"aj": [1]}}), "tissue.overall.aj must be a number or null"),
     (lambda d: d.__setitem__("presets", {"case_1/1": 3}), "presets must be a mapping"),
-    (lambda d: d.__setitem__("schema_version", points_score.SCHEMA_VERSION - 1), "expected 2 or later"),
+    (lambda d: d.__setitem__("schema_version", 1), "schema_version 1, expected 2 or later"),
+    (lambda d: d["worst_video"].__setitem__("video", "case_9/9"), "worst_video.video must be one of the videos"),
+    (lambda d: d["worst_video"]["track"].append(1), "worst_video.query_frame must be a list, one entry per"),
+    (lambda d: d["worst_video"]["query_frame"].__setitem__(0, -1), "worst_video.query_frame must be frame or"),
+    (lambda d: d["worst_video"]["points_left"][0].pop(), "worst_video.points_left and occluded_left must be lists"),
+    (lambda d: d["worst_video"]["points_left"][0].__setitem__(1, [1]), "worst_video.points_left[0] must be null or"),
+    (lambda d: d["worst_video"]["occluded_left"][0].__setitem__(1, 0.5), "worst_video.occluded_left[0] must be 0 or 1"),
 ])
 def test_a_bad_points_file_names_the_field(tmp_path, change, field):
-    d = copy.deepcopy(POINTS)
+    d = copy.deepcopy(POINTS) | {"worst_video": copy.deepcopy(WORST)}
     change(d)
     with pytest.raises(InputError, match="r.json: ") as e:
         read_result(write(tmp_path, d))
