@@ -370,18 +370,18 @@ class Study:
         n = min(max(n, p.pilot_seeds), p.max_seeds)
         log(f"between-seed SD of val AJ {sigma:.4f} -> {n} seeds per arm")
         seeds = range(n)
-        for k in p.scaling_per_preset:
-            if k != p.train_per_preset:
-                for s in seeds:
-                    self.learned(FEATURE_ARM, s, per_preset=k)
-        for s in seeds:
+        for s in seeds:  # which synthetic data helps: each ablation and C3 against the pool's same-size slice
+            self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset)
             for abl in ABLATIONS:
                 self.learned(FEATURE_ARM, s, "no-" + abl.replace(" ", "-"))
             self.learned(FEATURE_ARM, s, "shift")
-            self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset)
-        for s in range(p.pilot_seeds, n):
+        for s in range(p.pilot_seeds, n):  # the main arms' seeds past the pilot's
             for arm in ("random", "supervised", "selfsup", "warp"):
                 self.learned(arm, s)
+        for k in p.scaling_per_preset:  # the data-scaling curve's other sizes
+            if k not in (p.train_per_preset, p.ablation_per_preset):
+                for s in seeds:
+                    self.learned(FEATURE_ARM, s, per_preset=k)
         self.baseline("rlof")
 
     def real_proxies(self) -> dict:
