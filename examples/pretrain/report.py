@@ -21,7 +21,8 @@ LEARNED = {"random": "random init + head", "selfsup": "self-supervised (CRW) + h
            "warp": "self-supervised (known warps) + head", "supervised": "supervised + head"}
 SELFSUP_ARMS = ("selfsup", "warp")  # checkpoints/selfsup.pt is the one of the better mean validation AJ
 HOLDOUT_PREFIX = "beating-heart/"
-TAG = re.compile(r"^score-(random|selfsup|warp|supervised)-(.+?)(?:-(\d+)pp)?-s(\d+)$")
+MAIN = re.compile(r"^[a-z]+/train(/\d+steps)?$")  # a main arm's row, at either budget
+TAG = re.compile(r"^score-(random|selfsup|warp|supervised)-(.+?)(?:-(\d+)pp)?(?:-(\d+)steps)?-s(\d+)$")
 
 
 def _matrix(runs: list[dict], names: list[str], key: str) -> np.ndarray:
@@ -41,8 +42,8 @@ def load_rows(steps: Path) -> tuple[dict, list[str]]:
         m = TAG.match(f.stem)
         if not m:
             continue
-        arm, train_set, pp, seed = m.group(1), m.group(2), m.group(3), int(m.group(4))
-        rid = f"{arm}/{train_set}" + (f"/{pp}pp" if pp else "")
+        arm, train_set, pp, n_steps, seed = m.group(1), m.group(2), m.group(3), m.group(4), int(m.group(5))
+        rid = f"{arm}/{train_set}" + (f"/{pp}pp" if pp else "") + (f"/{n_steps}steps" if n_steps else "")
         r = json.loads(f.read_text())
         tf = steps / f"train-{f.stem[len('score-'):]}.json"
         if tf.is_file():
@@ -100,6 +101,17 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
         if all(k in rows for k in (f"{arm}/train", "supervised/train", "random/train")):
             m = [_matrix(rows[k]["runs"], names, "aj") for k in (f"{arm}/train", "supervised/train", "random/train")]
             out[f"share of C2 recovered by {c}"] = stats.share(*m)
+    long = plan.get("long_steps")
+    if long:  # the budget check: the same contrasts with training run until validation stops improving
+        out[f"C1b at {long} steps: selfsup (known warps) - random"] = four(f"warp/train/{long}steps", "random/train")
+        out[f"C2 at {long} steps: supervised - random"] = four(f"supervised/train/{long}steps", "random/train")
+        keys = (f"warp/train/{long}steps", f"supervised/train/{long}steps", "random/train")
+        if all(k in rows for k in keys):
+            out[f"share of C2 recovered by C1b at {long} steps"] = stats.share(*[_matrix(rows[k]["runs"], names, "aj")
+                                                                                   for k in keys])
+        out[f"supervised: {long} steps - {plan.get('max_steps')} steps"] = four(f"supervised/train/{long}steps",
+                                                                             "supervised/train")
+        out[f"known warps: {long} steps - {plan.get('max_steps')} steps"] = four(f"warp/train/{long}steps", "warp/train")
     out["selfsup (CRW) - identity features"] = four("selfsup/train", "identity")
     out["selfsup (known warps) - identity features"] = four("warp/train", "identity")
     out["supervised - identity features"] = four("supervised/train", "identity")
@@ -141,14 +153,16 @@ def write_report(out: Path) -> dict:
             result["seeds_needed"] = stats.seeds_needed(sigma, 0.02) if sigma > 0 else 1
         result["scaling"] = {k: {"train_videos": rows[k]["runs"][0]["fit"]["train_videos"],
                                  "aj": result["rows"][k]["aj"]}
-                             for k in rows if k.startswith(f"{FEATURE_ARM}/train") and "fit" in rows[k]["runs"][0]}
-        result["curves"] = {f"{k} s{s}": r["fit"]["curves"] for k, row in rows.items() if k.split("/")[0] != "random"
+                             for k in rows if k.startswith(f"{FEATURE_ARM}/train") and not k.endswith("steps")
+                             and "fit" in rows[k]["runs"][0]}
+        result["curves"] = {f"{k} s{s}": r["fit"]["curves"] for k, row in rows.items()  # the trained main arms
+                            if MAIN.match(k) and not k.startswith("random/")
                             for s, r in zip(row.get("seeds", []), row["runs"]) if "fit" in r}
     real = steps / "real-proxies.json"
     if real.is_file():
         result["real_clip_proxies"] = json.loads(real.read_text())
     result["finished_steps"] = sorted(p.stem for p in steps.glob("*.json")) if steps.is_dir() else []
-    result["selfsup_checkpoint_arm"] = export_checkpoints(out, result)
+    result["checkpoints"] = export_checkpoints(out, rows)
     tmp = out / "results.json.tmp"
     tmp.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
     tmp.replace(out / "results.json")
@@ -158,24 +172,26 @@ def write_report(out: Path) -> dict:
     return result
 
 
-def export_checkpoints(out: Path, r: dict) -> str | None:
-    """DIR/checkpoints/{random,selfsup,supervised}.pt: each main arm's seed of the best validation AJ;
-    selfsup.pt comes from the self-supervised arm (SELFSUP_ARMS) of the better mean validation AJ, whose
-    name is returned (its checkpoint's meta names it too)."""
+def export_checkpoints(out: Path, rows: dict) -> dict:
+    """DIR/checkpoints/{random,selfsup,supervised}.pt, each the best validation seed of the arm's main row
+    (either budget) of the best mean validation AJ; selfsup.pt's candidates are both self-supervised arms
+    (SELFSUP_ARMS). Returns {name: "ROW sSEED"}. A run whose model file is absent (a folder remade from the
+    published step JSONs alone) exports nothing."""
     import shutil
 
-    rows = r.get("rows") or {}
-    ss = [a for a in SELFSUP_ARMS if f"{a}/train" in rows]
-    ss_arm = max(ss, key=lambda a: np.mean(rows[f"{a}/train"]["val_aj_per_seed"])) if ss else None
-    for name, arm in (("random", "random"), ("selfsup", ss_arm), ("supervised", "supervised")):
-        row = rows.get(f"{arm}/train")
-        if not row:
+    chosen = {}
+    for name, arms in (("random", ("random",)), ("selfsup", SELFSUP_ARMS), ("supervised", ("supervised",))):
+        cands = [k for k in rows if MAIN.match(k) and k.split("/")[0] in arms and "fit" in rows[k]["runs"][0]]
+        if not cands:
             continue
-        seeds = sorted(int(f.stem.rpartition("-s")[2]) for f in (out / "steps").glob(f"score-{arm}-train-s*.json"))
-        best = seeds[int(np.argmax(row["val_aj_per_seed"]))]
-        (out / "checkpoints").mkdir(exist_ok=True)
-        shutil.copyfile(out / "models" / f"{arm}-train-s{best}.pt", out / "checkpoints" / f"{name}.pt")
-    return ss_arm
+        rid = max(cands, key=lambda k: np.mean([r["val_aj"] for r in rows[k]["runs"]]))
+        best = max(rows[rid]["runs"], key=lambda r: r["val_aj"])
+        model = out / "models" / best["fit"]["checkpoint"]
+        if model.is_file():
+            (out / "checkpoints").mkdir(exist_ok=True)
+            shutil.copyfile(model, out / "checkpoints" / f"{name}.pt")
+        chosen[name] = f"{rid} s{rows[rid]['seeds'][rows[rid]['runs'].index(best)]}"
+    return chosen
 
 
 def markdown(r: dict) -> str:
@@ -208,9 +224,9 @@ def markdown(r: dict) -> str:
             lines += ["", "Between-seed SD of validation AJ: " + ", ".join(
                 f"{k.split('/')[0]} {v:.4f}" for k, v in r["between_seed_sd_val_aj"].items())
                 + f"; seeds needed per arm for Δ = 0.02 AJ: {r.get('seeds_needed')}"]
-        if r.get("selfsup_checkpoint_arm"):
-            lines += ["", f"checkpoints/selfsup.pt: the {LEARNED[r['selfsup_checkpoint_arm']]} arm "
-                          "(the self-supervised arm of the better mean validation AJ), its best validation seed"]
+        if r.get("checkpoints"):
+            lines += ["", "checkpoints/ (each arm's main row of the best mean validation AJ, its best validation "
+                          "seed): " + ", ".join(f"{k}.pt = {v}" for k, v in r["checkpoints"].items())]
     if "real_clip_proxies" in r:
         lines += ["", "Real clip proxies (never tuned on; a tracker that does not move has |Δy| = 0):", "",
                   "| tracker | warp <δ avg | left→right median |Δy| px | left→right share |Δy| < 1 px |", "|---|---|---|---|"]

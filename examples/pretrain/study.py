@@ -58,6 +58,7 @@ OBJECTIVES = {"supervised": "supervised", "selfsup": "crw", "warp": "warp"}  # l
 # the self-supervised arm that the scaling, ablation and domain-shift steps train: the known-warp one, chosen
 # after the pilot, where the random walk never left its initial weights (docs/pretraining.md says so)
 FEATURE_ARM = "warp"
+POLL_S = 30.0  # how often a process waiting for another's pilot run looks again
 SEEDS = {"test": 100, "val": 200, "train": 300, "shift": 400}  # + preset index; disjoint sets
 
 
@@ -80,6 +81,8 @@ class Plan:
     max_steps: int = 500
     eval_every: int = 100
     patience: int = 2
+    long_steps: int = 3000  # the budget check: the main trained arms again, up to this many steps
+    long_patience: int = 3
     batch: int = 4
     real_pairs: int = 10  # real-clip proxies: stereo pairs used, warped frames
     real_warp_frames: int = 24
@@ -88,7 +91,7 @@ class Plan:
 SMOKE = Plan(resolution="128x96", frames=8, train_frames=8, tracks=24, test_presets=("rigid-cadaver", HOLDOUT),
              train_presets=("rigid-cadaver",), test_per_preset=1, val_per_preset=1, train_per_preset=1,
              scaling_per_preset=(1,), ablation_per_preset=1, pilot_seeds=2, max_seeds=1, max_steps=2,
-             eval_every=1, patience=1, batch=2, real_pairs=2, real_warp_frames=4)
+             eval_every=1, patience=1, long_steps=3, long_patience=1, batch=2, real_pairs=2, real_warp_frames=4)
 
 
 def atomic_json(path: Path, data) -> None:
@@ -292,32 +295,36 @@ class Study:
     def train_set_data(self, arm: str, train_set: str, per_preset: int | None):
         return self.labelled(train_set, per_preset) if arm == "supervised" else self.frames_only(train_set, per_preset)
 
-    def learned(self, arm: str, seed: int, train_set: str = "train", per_preset: int | None = None) -> dict | None:
-        """Train (or, for `random`, only initialise) one encoder, tune its head on val, score it on test.
-        None when another process of the study is running it."""
+    def learned(self, arm: str, seed: int, train_set: str = "train", per_preset: int | None = None,
+                long: bool = False) -> dict | None:
+        """Train (or, for `random`, only initialise) one encoder, tune its head on val, score it on test;
+        long: with the budget check's step cap and patience. None when another process of the study is
+        running it."""
         from examples.pretrain import evaluate as ev
         from examples.pretrain.model import HeadConfig, load_checkpoint, n_parameters, save_checkpoint
         from examples.pretrain.train import TrainConfig, init_encoder, train
 
         if train_set == "train" and per_preset == self.plan.train_per_preset:
             per_preset = None  # the whole pool
-        tag = f"{arm}-{train_set}{'' if per_preset is None else f'-{per_preset}pp'}-s{seed}"
+        p = self.plan
+        steps, patience = (p.long_steps, p.long_patience) if long else (p.max_steps, p.patience)
+        tag = (f"{arm}-{train_set}{'' if per_preset is None else f'-{per_preset}pp'}"
+               f"{f'-{steps}steps' if long else ''}-s{seed}")
         ckpt = self.out / "models" / f"{tag}.pt"
         if not self.done(f"train-{tag}", f"score-{tag}") and not self.claim(tag):
             return None
 
         def fit():
-            p = self.plan
             if arm == "random":
                 net, curves = init_encoder(seed), {}
             else:
                 cfg = TrainConfig(OBJECTIVES[arm], seed, batch=p.batch,
-                                  max_steps=p.max_steps, eval_every=p.eval_every, patience=p.patience,
+                                  max_steps=steps, eval_every=p.eval_every, patience=patience,
                                   device=self.device)
                 net, curves = train(cfg, self.train_set_data(arm, train_set, per_preset), self.labelled("val"), log)
                 net = net.cpu()
             save_checkpoint(ckpt, net, HeadConfig(), {"arm": arm, "seed": seed, "train_set": train_set,
-                                                      "per_preset": per_preset})
+                                                      "per_preset": per_preset, "max_steps": steps})
             return {"curves": curves, "n_parameters": n_parameters(net), "checkpoint": ckpt.name,
                     "train_videos": 0 if arm == "random" else len(self.videos(train_set, per_preset))}
 
@@ -363,6 +370,9 @@ class Study:
                 main[arm].append(self.learned(arm, s))
         for b in ("identity", "lk-tuned", "dis", "farneback"):
             self.baseline(b)
+        while any(r is None for runs in main.values() for r in runs):  # the seed count needs every pilot run
+            time.sleep(POLL_S)  # another process is running one; take it over if that process has gone
+            main = {arm: [self.learned(arm, s) for s in range(p.pilot_seeds)] for arm in arms}
         if self.real_clip is not None and all((self.out / "steps" / f"score-{a}-train-s0.json").is_file()
                                               for a in ("random", "supervised", "selfsup", "warp")):
             self.step("real-proxies", lambda: self.real_proxies())
@@ -383,6 +393,9 @@ class Study:
                 for s in seeds:
                     self.learned(FEATURE_ARM, s, per_preset=k)
         self.baseline("rlof")
+        for s in seeds:  # the budget check: do C2 and C1b grow when training runs until validation stops improving?
+            for arm in ("supervised", "warp"):
+                self.learned(arm, s, long=True)
 
     def real_proxies(self) -> dict:
         from examples.pretrain.real_proxies import run_proxies

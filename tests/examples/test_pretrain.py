@@ -196,7 +196,8 @@ def test_smoke_study_writes_every_output(smoke):
     rows = r["rows"]
     assert rows["points-oracle"]["aj"][0] == pytest.approx(1.0)
     for rid in ("points-static", "points-lk", "lk-tuned", "dis", "farneback", "rlof", "identity", "random/train",
-                "supervised/train", "selfsup/train", "warp/train", "warp/shift"):
+                "supervised/train", "selfsup/train", "warp/train", "warp/shift", "supervised/train/3steps",
+                "warp/train/3steps"):
         assert 0.0 <= rows[rid]["aj"][0] <= 1.0, rid
     c = r["contrasts"]
     assert set(c["ablations (feature off - on)"]) == {"image formation", "instruments", "organs", "deformation",
@@ -220,6 +221,40 @@ def test_a_rerun_does_no_work(smoke, capsys):
     assert json.loads((smoke / "results.json").read_text())["rows"] == json.loads(before)["rows"]
 
 
+def test_the_report_remade_from_the_step_jsons_alone_is_the_same(smoke, tmp_path):
+    """The published steps (examples/pretrain/results/steps/) remake the tables without renders or models."""
+    import shutil
+
+    from examples.pretrain.report import write_report
+
+    shutil.copytree(smoke / "steps", tmp_path / "steps", ignore=shutil.ignore_patterns(".*"))
+    for name in ("commit.txt", "plan.json"):
+        shutil.copyfile(smoke / name, tmp_path / name)
+    r = write_report(tmp_path)
+    assert json.loads(json.dumps(r["rows"], default=float)) == json.loads((smoke / "results.json").read_text())["rows"]
+    assert not (tmp_path / "checkpoints").exists()
+
+
+def test_each_checkpoint_is_the_best_seed_of_the_arms_best_row(tmp_path):
+    """Hand-made rows: the 3000-step supervised row has the higher mean validation AJ (0.5 > 0.4), and its
+    seed 1 the higher AJ in it; the known-warp arm beats the random walk for selfsup.pt."""
+    from examples.pretrain.report import export_checkpoints
+
+    def row(vals, seeds):
+        return {"runs": [{"val_aj": v, "fit": {"checkpoint": f"m{v}.pt"}} for v in vals], "seeds": seeds}
+
+    rows = {"random/train": row([0.1], [0]), "supervised/train": row([0.45, 0.35], [0, 1]),
+            "supervised/train/3000steps": row([0.4, 0.6], [0, 1]), "selfsup/train": row([0.2], [0]),
+            "warp/train": row([0.3, 0.31], [0, 1]), "warp/train/2pp": row([0.9], [0])}
+    (tmp_path / "models").mkdir()
+    for v in (0.1, 0.6, 0.31):
+        (tmp_path / "models" / f"m{v}.pt").write_bytes(str(v).encode())
+    assert export_checkpoints(tmp_path, rows) == {"random": "random/train s0", "selfsup": "warp/train s1",
+                                                  "supervised": "supervised/train/3000steps s1"}
+    for name, v in (("random", 0.1), ("selfsup", 0.31), ("supervised", 0.6)):
+        assert (tmp_path / "checkpoints" / f"{name}.pt").read_bytes() == str(v).encode()
+
+
 def test_step_runs_once(tmp_path):
     study = Study(tmp_path, SMOKE)
     calls = []
@@ -235,6 +270,35 @@ def test_a_unit_another_process_holds_is_skipped(tmp_path):
     assert first.claim("warp-train-s0") and first.claim("warp-train-s0")
     assert second.learned("warp", 0) is None and second.held_elsewhere == ["warp-train-s0"]
     assert second.claim("warp-train-s1") and second.work_done == 0
+
+
+def test_the_seed_count_waits_for_a_pilot_run_another_process_holds(smoke, tmp_path, monkeypatch):
+    """A pilot run held by another process is waited for (not left out of the between-seed SD), and taken
+    over once that process lets go of it."""
+    import shutil
+    import threading
+
+    import examples.pretrain.study as study_mod
+
+    monkeypatch.setattr(study_mod, "POLL_S", 0.05)
+    out = tmp_path / "run"
+    shutil.copytree(smoke, out, ignore=shutil.ignore_patterns(".*.lock"))
+    for step in ("train", "score"):
+        (out / "steps" / f"{step}-random-train-s1.json").unlink()
+    other = Study(out, SMOKE)
+    assert other.claim("random-train-s1")
+    waiting = Study(out, SMOKE, real_clip=ROOT / "tests" / "format" / "real_clip")
+    t = threading.Thread(target=waiting.run)
+    t.start()
+    for _ in range(600):
+        if waiting.held_elsewhere.count("random-train-s1") >= 2:  # it has looked twice and is still waiting
+            break
+        t.join(0.1)
+    assert t.is_alive() and waiting.held_elsewhere.count("random-train-s1") >= 2
+    other._locks.pop("random-train-s1").close()  # the other process ends
+    t.join(120.0)
+    assert not t.is_alive() and (out / "steps" / "score-random-train-s1.json").is_file()
+    assert waiting.work_done == 2  # it trained and scored the run itself; everything else was finished
 
 
 def test_self_supervised_data_reads_no_ground_truth(smoke, tmp_path):
