@@ -144,13 +144,13 @@ def write_report(out: Path) -> dict:
     if rows:
         result["rows"] = summarise(rows, names)
         result["contrasts"] = contrasts(rows, names, result["plan"] or {})
-        pilots = {k: [r["val_aj"] for r in rows[k]["runs"]] for k in ("random/train", "supervised/train", "selfsup/train",
-                                                                      "warp/train") if k in rows}
-        sds = {k: float(np.std(v, ddof=1)) for k, v in pilots.items() if len(v) > 1}
-        result["between_seed_sd_val_aj"] = sds
-        if sds:
-            sigma = max(sds.values())
-            result["seeds_needed"] = stats.seeds_needed(sigma, 0.02) if sigma > 0 else 1
+        n_pilot = (result["plan"] or {}).get("pilot_seeds", 2)
+        val = {k: [r["val_aj"] for r in rows[k]["runs"]] for k in ("random/train", "supervised/train", "selfsup/train",
+                                                                   "warp/train") if k in rows}
+        sds = {k: float(np.std(v[:n_pilot], ddof=1)) for k, v in val.items() if len(v) > 1}
+        result["between_seed_sd_val_aj"] = sds  # in the pilot seeds: what the study chose its seed counts from
+        result["seeds_needed"] = {k: stats.seeds_needed(v, 0.02) for k, v in sds.items()}
+        result["between_seed_sd_val_aj_all_seeds"] = {k: float(np.std(v, ddof=1)) for k, v in val.items() if len(v) > 1}
         result["scaling"] = {k: {"train_videos": rows[k]["runs"][0]["fit"]["train_videos"],
                                  "aj": result["rows"][k]["aj"]}
                              for k in rows if k.startswith(f"{FEATURE_ARM}/train") and not k.endswith("steps")
@@ -221,9 +221,9 @@ def markdown(r: dict) -> str:
             elif c is not None:
                 lines.append(f"| {name} | {_fmt(c)} | | | |")
         if r.get("between_seed_sd_val_aj"):
-            lines += ["", "Between-seed SD of validation AJ: " + ", ".join(
-                f"{k.split('/')[0]} {v:.4f}" for k, v in r["between_seed_sd_val_aj"].items())
-                + f"; seeds needed per arm for Δ = 0.02 AJ: {r.get('seeds_needed')}"]
+            lines += ["", "Between-seed SD of validation AJ in the pilot seeds, and the seeds it asks for (Δ = 0.02 AJ): "
+                      + ", ".join(f"{k.split('/')[0]} {v:.4f} -> {r['seeds_needed'][k]}"
+                                  for k, v in r["between_seed_sd_val_aj"].items())]
         if r.get("checkpoints"):
             lines += ["", "checkpoints/ (each arm's main row of the best mean validation AJ, its best validation "
                           "seed): " + ", ".join(f"{k}.pt = {v}" for k, v in r["checkpoints"].items())]

@@ -20,8 +20,9 @@ and seeds; a gain is claimed only where the CI excludes 0):
   ablations  self-supervised with one generator feature off (image formation, instruments, organs,
       deformation, domain randomisation) - with it on (same scenes, same count and budget), on the whole
       test set and on the hold-out preset
-Seeds: a pilot of PILOT_SEEDS per learned arm measures the between-seed SD sigma of validation AJ; each
-arm then gets n = ceil(15.7 sigma^2 / 0.02^2) seeds (at most --max-seeds).
+Seeds: a pilot of PILOT_SEEDS per learned arm measures each arm's between-seed SD sigma of validation AJ;
+the arm then gets n = ceil(15.7 sigma^2 / 0.02^2) seeds (at most --max-seeds), and the steps that train
+the known-warp arm (scaling, C3, ablations) get that arm's n.
 """
 
 from __future__ import annotations
@@ -83,6 +84,7 @@ class Plan:
     patience: int = 2
     long_steps: int = 3000  # the budget check: the main trained arms again, up to this many steps
     long_patience: int = 3
+    long_seeds: int = 3
     batch: int = 4
     real_pairs: int = 10  # real-clip proxies: stereo pairs used, warped frames
     real_warp_frames: int = 24
@@ -91,7 +93,7 @@ class Plan:
 SMOKE = Plan(resolution="128x96", frames=8, train_frames=8, tracks=24, test_presets=("rigid-cadaver", HOLDOUT),
              train_presets=("rigid-cadaver",), test_per_preset=1, val_per_preset=1, train_per_preset=1,
              scaling_per_preset=(1,), ablation_per_preset=1, pilot_seeds=2, max_seeds=1, max_steps=2,
-             eval_every=1, patience=1, long_steps=3, long_patience=1, batch=2, real_pairs=2, real_warp_frames=4)
+             eval_every=1, patience=1, long_steps=3, long_patience=1, long_seeds=1, batch=2, real_pairs=2, real_warp_frames=4)
 
 
 def atomic_json(path: Path, data) -> None:
@@ -340,13 +342,16 @@ class Study:
         return {**fitted, **scored, "tag": tag}
 
     # -- the whole study --------------------------------------------------------------------------
-    def seeds_for(self, arms_runs: dict[str, list[dict]]) -> tuple[float, int]:
+    def seeds_for(self, arms_runs: dict[str, list[dict]]) -> dict[str, tuple[float, int]]:
+        """{arm: (between-seed SD of its pilot's validation AJ, the seeds it needs, within the plan's bounds)}."""
         from examples.pretrain.stats import seeds_needed
 
-        vals = [[r["val_aj"] for r in runs if r is not None] for runs in arms_runs.values()]
-        sds = [float(np.std(v, ddof=1)) for v in vals if len(v) > 1]
-        sigma = max(sds) if sds else 0.0
-        return sigma, seeds_needed(sigma, DELTA_AJ)
+        p, out = self.plan, {}
+        for arm, runs in arms_runs.items():
+            v = [r["val_aj"] for r in runs if r is not None]
+            sigma = float(np.std(v, ddof=1)) if len(v) > 1 else 0.0
+            out[arm] = sigma, min(max(seeds_needed(sigma, DELTA_AJ), p.pilot_seeds), p.max_seeds)
+        return out
 
     def run(self, part: str = "all") -> None:
         """Every step, most important first. Several processes can share one study folder: each skips the
@@ -376,24 +381,24 @@ class Study:
         if self.real_clip is not None and all((self.out / "steps" / f"score-{a}-train-s0.json").is_file()
                                               for a in ("random", "supervised", "selfsup", "warp")):
             self.step("real-proxies", lambda: self.real_proxies())
-        sigma, n = self.seeds_for(main)
-        n = min(max(n, p.pilot_seeds), p.max_seeds)
-        log(f"between-seed SD of val AJ {sigma:.4f} -> {n} seeds per arm")
-        seeds = range(n)
+        need = self.seeds_for(main)
+        log("between-seed SD of val AJ -> seeds: " + ", ".join(f"{a} {sd:.4f} -> {n}" for a, (sd, n) in need.items()))
+        n_of = {arm: need.get(arm, (0.0, p.pilot_seeds))[1] for arm in ("random", "supervised", "selfsup", "warp")}
+        seeds = range(n_of[FEATURE_ARM])  # the feature arm's seeds for every contrast it trains
         for s in seeds:  # which synthetic data helps: each ablation and C3 against the pool's same-size slice
             self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset)
             for abl in ABLATIONS:
                 self.learned(FEATURE_ARM, s, "no-" + abl.replace(" ", "-"))
             self.learned(FEATURE_ARM, s, "shift")
-        for s in range(p.pilot_seeds, n):  # the main arms' seeds past the pilot's
-            for arm in ("random", "supervised", "selfsup", "warp"):
+        for arm, n in n_of.items():  # the main arms' seeds past the pilot's
+            for s in range(p.pilot_seeds, n):
                 self.learned(arm, s)
         for k in p.scaling_per_preset:  # the data-scaling curve's other sizes
             if k not in (p.train_per_preset, p.ablation_per_preset):
                 for s in seeds:
                     self.learned(FEATURE_ARM, s, per_preset=k)
         self.baseline("rlof")
-        for s in seeds:  # the budget check: do C2 and C1b grow when training runs until validation stops improving?
+        for s in range(p.long_seeds):  # the budget check: do C2 and C1b grow when training runs until validation stops improving?
             for arm in ("supervised", "warp"):
                 self.learned(arm, s, long=True)
 
