@@ -123,7 +123,10 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
     base = base if base in rows else None  # the pool's slice of the ablation sets' size
     out["C3 shift: default preset - test presets"] = four(f"{a}/shift", base) if base else None
     out["ablations (feature off - on)"] = {k.split("/")[1][3:].replace("-", " "): four(k, base)
-                                           for k in rows if k.startswith(f"{a}/no-") and base}
+                                           for k in rows if k.startswith(f"{a}/no-") and not k.endswith("steps") and base}
+    if long:
+        on = f"{a}/train/{long}steps" if pp == plan.get("train_per_preset") else f"{a}/train/{pp}pp/{long}steps"
+        out[f"domain randomisation off - on at {long} steps"] = four(f"{a}/no-domain-randomisation/{long}steps", on)
     return out
 
 

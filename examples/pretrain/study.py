@@ -93,7 +93,8 @@ class Plan:
 SMOKE = Plan(resolution="128x96", frames=8, train_frames=8, tracks=24, test_presets=("rigid-cadaver", HOLDOUT),
              train_presets=("rigid-cadaver",), test_per_preset=1, val_per_preset=1, train_per_preset=1,
              scaling_per_preset=(1,), ablation_per_preset=1, pilot_seeds=2, max_seeds=1, max_steps=2,
-             eval_every=1, patience=1, long_steps=3, long_patience=1, long_seeds=1, batch=2, real_pairs=2, real_warp_frames=4)
+             eval_every=1, patience=1, long_steps=3, long_patience=1, long_seeds=1, batch=2, real_pairs=2,
+             real_warp_frames=4)
 
 
 def atomic_json(path: Path, data) -> None:
@@ -398,9 +399,12 @@ class Study:
                 for s in seeds:
                     self.learned(FEATURE_ARM, s, per_preset=k)
         self.baseline("rlof")
-        for s in range(p.long_seeds):  # the budget check: do C2 and C1b grow when training runs until validation stops improving?
+        for s in range(p.long_seeds):  # the budget check: do C2 and C1b grow with training run to convergence?
             for arm in ("supervised", "warp"):
                 self.learned(arm, s, long=True)
+        for s in range(p.pilot_seeds):  # the one ablation whose CI excluded 0 at the registered budget, again
+            self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset, long=True)
+            self.learned(FEATURE_ARM, s, "no-domain-randomisation", long=True)
 
     def real_proxies(self) -> dict:
         from examples.pretrain.real_proxies import run_proxies

@@ -202,6 +202,7 @@ def test_smoke_study_writes_every_output(smoke):
     c = r["contrasts"]
     assert set(c["ablations (feature off - on)"]) == {"image formation", "instruments", "organs", "deformation",
                                                       "domain randomisation"}
+    assert c["domain randomisation off - on at 3 steps"]["all"] is not None
     lo, hi = c["C2 supervised - random"]["all"][1:]
     assert lo <= c["C2 supervised - random"]["all"][0] <= hi
     assert set(r["real_clip_proxies"]) >= {"points-lk", "random", "selfsup", "supervised"}
