@@ -112,6 +112,9 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
         out[f"supervised: {long} steps - {plan.get('max_steps')} steps"] = four(f"supervised/train/{long}steps",
                                                                              "supervised/train")
         out[f"known warps: {long} steps - {plan.get('max_steps')} steps"] = four(f"warp/train/{long}steps", "warp/train")
+        for ref, lab in (("identity", "identity features"), ("lk-tuned", "LK (tuned)"), ("farneback", "Farneback")):
+            out[f"supervised at {long} steps - {lab}"] = four(f"supervised/train/{long}steps", ref)
+            out[f"known warps at {long} steps - {lab}"] = four(f"warp/train/{long}steps", ref)
     out["selfsup (CRW) - identity features"] = four("selfsup/train", "identity")
     out["selfsup (known warps) - identity features"] = four("warp/train", "identity")
     out["supervised - identity features"] = four("supervised/train", "identity")
@@ -121,6 +124,10 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
     a = FEATURE_ARM
     base = f"{a}/train" if pp == plan.get("train_per_preset") else f"{a}/train/{pp}pp"
     base = base if base in rows else None  # the pool's slice of the ablation sets' size
+    n_pre, full = len(plan.get("train_presets") or ()), plan.get("train_per_preset")
+    for k in plan.get("scaling_per_preset") or ():  # the scaling curve's steps, paired by video and seed
+        if k != full and f"{a}/train/{k}pp" in rows:
+            out[f"scaling: {k * n_pre} - {full * n_pre} training videos"] = four(f"{a}/train/{k}pp", f"{a}/train")
     out["C3 shift: default preset - test presets"] = four(f"{a}/shift", base) if base else None
     out["ablations (feature off - on)"] = {k.split("/")[1][3:].replace("-", " "): four(k, base)
                                            for k in rows if k.startswith(f"{a}/no-") and not k.endswith("steps") and base}
@@ -141,7 +148,7 @@ def write_report(out: Path) -> dict:
     out = Path(out)
     steps = out / "steps"
     rows, names = load_rows(steps) if steps.is_dir() else ({}, [])
-    result: dict = {"commit": (out / "commit.txt").read_text().strip() if (out / "commit.txt").is_file() else None,
+    result: dict = {"commits": (out / "commit.txt").read_text().splitlines() if (out / "commit.txt").is_file() else [],
                     "plan": json.loads((out / "plan.json").read_text()) if (out / "plan.json").is_file() else None,
                     "test_videos": names, "delta_aj": 0.02}
     if rows:
@@ -161,9 +168,9 @@ def write_report(out: Path) -> dict:
         result["curves"] = {f"{k} s{s}": r["fit"]["curves"] for k, row in rows.items()  # the trained main arms
                             if MAIN.match(k) and not k.startswith("random/")
                             for s, r in zip(row.get("seeds", []), row["runs"]) if "fit" in r}
-    real = steps / "real-proxies.json"
-    if real.is_file():
-        result["real_clip_proxies"] = json.loads(real.read_text())
+    for name in ("real-proxies", "real-proxies-long"):  # the second adds the budget check's checkpoints
+        if (steps / f"{name}.json").is_file():
+            result.setdefault("real_clip_proxies", {}).update(json.loads((steps / f"{name}.json").read_text()))
     result["finished_steps"] = sorted(p.stem for p in steps.glob("*.json")) if steps.is_dir() else []
     result["checkpoints"] = export_checkpoints(out, rows)
     tmp = out / "results.json.tmp"
@@ -257,9 +264,12 @@ def plots(r: dict, out: Path) -> None:
             if rid in rows:
                 ax.axhline(rows[rid]["aj"][0], linestyle=style[1:], color=style[0], label=rows[rid]["label"])
         ax.set_xscale("log")
-        ax.set_xlabel("training videos")
+        ax.set_xticks(x, [str(v) for v in x])
+        ax.minorticks_off()
+        ax.set_xlabel("training videos (500 steps)")
+        ax.set_title("bars: unpaired 95 % CIs (paired differences: the table)", fontsize=8)
         ax.set_ylabel("test AJ")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="center right")
         fig.tight_layout()
         fig.savefig(out / "pretraining_scaling.png", dpi=120)
         plt.close(fig)
@@ -282,16 +292,24 @@ def plots(r: dict, out: Path) -> None:
     curves = r.get("curves") or {}
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+        rids = sorted({name.rpartition(" s")[0] for name in curves})
+        colour = dict(zip(rids, plt.cm.tab10.colors))
         for name, c in curves.items():
+            rid = name.rpartition(" s")[0]
             if not c.get("step"):
                 continue
-            axes[0].plot(c["step"][1:], c["train_loss"][1:], label=name)
-            axes[1].plot(c["step"], c["val_aj"], marker=".", label=name)
+            style = dict(color=colour[rid], linestyle="--" if rid.endswith("steps") else "-", alpha=0.7, linewidth=1)
+            axes[0].plot(c["step"][1:], c["train_loss"][1:], **style)
+            axes[1].plot(c["step"], c["val_aj"], marker=".", markersize=3, **style)
+        for rid in rids:  # one legend entry per row, however many seeds it has
+            n = sum(name.rpartition(" s")[0] == rid for name in curves)
+            axes[1].plot([], [], color=colour[rid], linestyle="--" if rid.endswith("steps") else "-",
+                         label=f"{rid} ({n} seed{'s' if n > 1 else ''})")
         axes[0].set_xlabel("step")
         axes[0].set_ylabel("train loss")
         axes[1].set_xlabel("step")
         axes[1].set_ylabel("validation AJ")
-        axes[1].legend(fontsize=6)
+        axes[1].legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(out / "pretraining_curves.png", dpi=120)
         plt.close(fig)

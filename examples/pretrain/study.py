@@ -4,7 +4,7 @@
 
 Every render, training run and score is a step whose output is written atomically under DIR and skipped
 when a rerun finds it, so the command resumes where it stopped; `--report-only` writes the report from
-the steps finished so far. DIR gets commit.txt (the checked-out commit), specs/ (every derived preset
+the steps finished so far. DIR gets commit.txt (each commit that ran steps there, one a line), specs/ (every derived preset
 YAML; each set's spec.yaml lies in its folder), sets/ (the renders), models/, steps/ (one JSON per
 step), results.json, results.md and the plots.
 
@@ -360,7 +360,9 @@ class Study:
         `selfsup`, `warp` or `supervised`: only that arm's pilot seeds; `main`: everything else."""
         p = self.plan
         self.out.mkdir(parents=True, exist_ok=True)
-        (self.out / "commit.txt").write_text(git_commit() + "\n")
+        seen = (self.out / "commit.txt").read_text().splitlines() if (self.out / "commit.txt").is_file() else []
+        if (commit := git_commit()) not in seen:  # every commit that ran steps here, the renders' first
+            (self.out / "commit.txt").write_text("".join(f"{c}\n" for c in seen + [commit]))
         atomic_json(self.out / "plan.json", asdict(p))
         if part in ("selfsup", "warp", "supervised"):
             for s in range(p.pilot_seeds):
@@ -405,16 +407,22 @@ class Study:
         for s in range(p.pilot_seeds):  # the one ablation whose CI excluded 0 at the registered budget, again
             self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset, long=True)
             self.learned(FEATURE_ARM, s, "no-domain-randomisation", long=True)
+        long_scored = [self.out / "steps" / f"score-{a}-train-{p.long_steps}steps-s0.json" for a in ("supervised", "warp")]
+        if self.real_clip is not None and all(f.is_file() for f in long_scored):
+            self.step("real-proxies-long", lambda: self.real_proxies(long=True))
 
-    def real_proxies(self) -> dict:
+    def real_proxies(self, long: bool = False) -> dict:
+        """The real-clip proxies of each main arm's best validation seed (long: the budget check's runs)."""
         from examples.pretrain.real_proxies import run_proxies
 
+        budget = f"-{self.plan.long_steps}steps" if long else ""
         ckpts = {}
-        for arm in ("random", "supervised", "selfsup", "warp"):
+        for arm in ("supervised", "warp") if long else ("random", "supervised", "selfsup", "warp"):
             runs = {f.stem.rpartition("-s")[2]: json.loads(f.read_text())["val_aj"]
-                    for f in (self.out / "steps").glob(f"score-{arm}-train-s*.json")}
+                    for f in (self.out / "steps").glob(f"score-{arm}-train{budget}-s*.json")}
             if runs:
-                ckpts[arm] = self.out / "models" / f"{arm}-train-s{max(runs, key=runs.get)}.pt"
+                name = f"{arm} ({self.plan.long_steps} steps)" if long else arm
+                ckpts[name] = self.out / "models" / f"{arm}-train{budget}-s{max(runs, key=runs.get)}.pt"
         return run_proxies(self.real_clip, ckpts, self.plan.real_pairs, self.plan.real_warp_frames)
 
 

@@ -190,7 +190,7 @@ def smoke(tmp_path_factory) -> Path:
 
 def test_smoke_study_writes_every_output(smoke):
     r = json.loads((smoke / "results.json").read_text())
-    assert r["commit"] and (smoke / "results.md").is_file()
+    assert len(r["commits"]) == 1 and r["commits"][0] and (smoke / "results.md").is_file()
     for png in ("scaling", "ablations", "curves"):
         assert (smoke / f"pretraining_{png}.png").stat().st_size > 1000
     rows = r["rows"]
@@ -205,7 +205,8 @@ def test_smoke_study_writes_every_output(smoke):
     assert c["domain randomisation off - on at 3 steps"]["all"] is not None
     lo, hi = c["C2 supervised - random"]["all"][1:]
     assert lo <= c["C2 supervised - random"]["all"][0] <= hi
-    assert set(r["real_clip_proxies"]) >= {"points-lk", "random", "selfsup", "supervised"}
+    assert set(r["real_clip_proxies"]) >= {"points-lk", "random", "selfsup", "supervised", "supervised (3 steps)",
+                                          "warp (3 steps)"}
     specs = sorted(p.name for p in (smoke / "specs").glob("*.yaml"))
     assert len(specs) == 5 * len(SMOKE.train_presets)
     for name, _ in video_folders(smoke / "sets" / "test" / "rigid-cadaver"):
