@@ -237,6 +237,21 @@ def test_the_report_remade_from_the_step_jsons_alone_is_the_same(smoke, tmp_path
     assert not (tmp_path / "checkpoints").exists()
 
 
+def test_the_published_tables_remake_from_the_published_steps(tmp_path):
+    """examples/pretrain/results/: its step JSONs and plan give its results.json's rows and contrasts."""
+    import shutil
+
+    from examples.pretrain.report import write_report
+
+    published = ROOT / "examples" / "pretrain" / "results"
+    shutil.copytree(published / "steps", tmp_path / "steps")
+    shutil.copyfile(published / "plan.json", tmp_path / "plan.json")
+    r = json.loads(json.dumps(write_report(tmp_path), default=float))
+    want = json.loads((published / "results.json").read_text())
+    assert r["rows"] == want["rows"] and r["contrasts"] == want["contrasts"]
+    assert (tmp_path / "results.md").read_text() == (published / "results.md").read_text()
+
+
 def test_each_checkpoint_is_the_best_seed_of_the_arms_best_row(tmp_path):
     """Hand-made rows: the 3000-step supervised row has the higher mean validation AJ (0.5 > 0.4), and its
     seed 1 the higher AJ in it; the known-warp arm beats the random walk for selfsup.pt."""
