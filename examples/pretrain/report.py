@@ -195,12 +195,12 @@ def export_checkpoints(out: Path, rows: dict) -> dict:
         if not cands:
             continue
         rid = max(cands, key=lambda k: np.mean([r["val_aj"] for r in rows[k]["runs"]]))
-        best = max(rows[rid]["runs"], key=lambda r: r["val_aj"])
+        seed, best = max(zip(rows[rid]["seeds"], rows[rid]["runs"]), key=lambda sr: sr[1]["val_aj"])
         model = out / "models" / best["fit"]["checkpoint"]
         if model.is_file():
             (out / "checkpoints").mkdir(exist_ok=True)
             shutil.copyfile(model, out / "checkpoints" / f"{name}.pt")
-        chosen[name] = f"{rid} s{rows[rid]['seeds'][rows[rid]['runs'].index(best)]}"
+        chosen[name] = f"{rid} s{seed}"
     return chosen
 
 
@@ -266,7 +266,7 @@ def plots(r: dict, out: Path) -> None:
         ax.set_xscale("log")
         ax.set_xticks(x, [str(v) for v in x])
         ax.minorticks_off()
-        ax.set_xlabel("training videos (500 steps)")
+        ax.set_xlabel(f"training videos ({(r.get('plan') or {}).get('max_steps')} steps)")
         ax.set_title("bars: unpaired 95 % CIs (paired differences: the table)", fontsize=8)
         ax.set_ylabel("test AJ")
         ax.legend(fontsize=7, loc="center right")
