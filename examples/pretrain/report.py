@@ -122,8 +122,8 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
     out["supervised - LK (tuned)"] = four("supervised/train", "lk-tuned")
     pp = plan.get("ablation_per_preset")
     a = FEATURE_ARM
-    base = f"{a}/train" if pp == plan.get("train_per_preset") else f"{a}/train/{pp}pp"
-    base = base if base in rows else None  # the pool's slice of the ablation sets' size
+    slice_id = f"{a}/train" if pp == plan.get("train_per_preset") else f"{a}/train/{pp}pp"
+    base = slice_id if slice_id in rows else None  # the pool's slice of the ablation sets' size
     n_pre, full = len(plan.get("train_presets") or ()), plan.get("train_per_preset")
     for k in plan.get("scaling_per_preset") or ():  # the scaling curve's steps, paired by video and seed
         if k != full and f"{a}/train/{k}pp" in rows:
@@ -132,8 +132,8 @@ def contrasts(rows: dict, names: list[str], plan: dict) -> dict:
     out["ablations (feature off - on)"] = {k.split("/")[1][3:].replace("-", " "): four(k, base)
                                            for k in rows if k.startswith(f"{a}/no-") and not k.endswith("steps") and base}
     if long:
-        on = f"{a}/train/{long}steps" if pp == plan.get("train_per_preset") else f"{a}/train/{pp}pp/{long}steps"
-        out[f"domain randomisation off - on at {long} steps"] = four(f"{a}/no-domain-randomisation/{long}steps", on)
+        out[f"domain randomisation off - on at {long} steps"] = four(f"{a}/no-domain-randomisation/{long}steps",
+                                                                     f"{slice_id}/{long}steps")
     return out
 
 

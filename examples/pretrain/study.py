@@ -4,9 +4,9 @@
 
 Every render, training run and score is a step whose output is written atomically under DIR and skipped
 when a rerun finds it, so the command resumes where it stopped; `--report-only` writes the report from
-the steps finished so far. DIR gets commit.txt (each commit that ran steps there, one a line), specs/ (every derived preset
-YAML; each set's spec.yaml lies in its folder), sets/ (the renders), models/, steps/ (one JSON per
-step), results.json, results.md and the plots.
+the steps finished so far. DIR gets commit.txt (each commit that ran steps there, one a line), specs/
+(every derived preset YAML; each set's spec.yaml lies in its folder), sets/ (the renders), models/,
+steps/ (one JSON per step), results.json, results.md and the plots.
 
 Pre-registered contrasts (on the test set's per-video AJ; 95 % hierarchical-bootstrap CIs over videos
 and seeds; a gain is claimed only where the CI excludes 0):
@@ -298,6 +298,12 @@ class Study:
     def train_set_data(self, arm: str, train_set: str, per_preset: int | None):
         return self.labelled(train_set, per_preset) if arm == "supervised" else self.frames_only(train_set, per_preset)
 
+    def tag(self, arm: str, seed: int | str, train_set: str = "train", per_preset: int | None = None,
+            long: bool = False) -> str:
+        """A learned run's name (of its model and steps; report.TAG parses it); seed "*" globs all seeds."""
+        return (f"{arm}-{train_set}{'' if per_preset is None else f'-{per_preset}pp'}"
+                f"{f'-{self.plan.long_steps}steps' if long else ''}-s{seed}")
+
     def learned(self, arm: str, seed: int, train_set: str = "train", per_preset: int | None = None,
                 long: bool = False) -> dict | None:
         """Train (or, for `random`, only initialise) one encoder, tune its head on val, score it on test;
@@ -311,8 +317,7 @@ class Study:
             per_preset = None  # the whole pool
         p = self.plan
         steps, patience = (p.long_steps, p.long_patience) if long else (p.max_steps, p.patience)
-        tag = (f"{arm}-{train_set}{'' if per_preset is None else f'-{per_preset}pp'}"
-               f"{f'-{steps}steps' if long else ''}-s{seed}")
+        tag = self.tag(arm, seed, train_set, per_preset, long)
         ckpt = self.out / "models" / f"{tag}.pt"
         if not self.done(f"train-{tag}", f"score-{tag}") and not self.claim(tag):
             return None
@@ -407,22 +412,21 @@ class Study:
         for s in range(p.pilot_seeds):  # the one ablation whose CI excluded 0 at the registered budget, again
             self.learned(FEATURE_ARM, s, per_preset=p.ablation_per_preset, long=True)
             self.learned(FEATURE_ARM, s, "no-domain-randomisation", long=True)
-        long_scored = [self.out / "steps" / f"score-{a}-train-{p.long_steps}steps-s0.json" for a in ("supervised", "warp")]
-        if self.real_clip is not None and all(f.is_file() for f in long_scored):
+        long_scored = [f"score-{self.tag(a, 0, long=True)}" for a in ("supervised", "warp")]
+        if self.real_clip is not None and self.done(*long_scored):
             self.step("real-proxies-long", lambda: self.real_proxies(long=True))
 
     def real_proxies(self, long: bool = False) -> dict:
         """The real-clip proxies of each main arm's best validation seed (long: the budget check's runs)."""
         from examples.pretrain.real_proxies import run_proxies
 
-        budget = f"-{self.plan.long_steps}steps" if long else ""
         ckpts = {}
         for arm in ("supervised", "warp") if long else ("random", "supervised", "selfsup", "warp"):
-            runs = {f.stem.rpartition("-s")[2]: json.loads(f.read_text())["val_aj"]
-                    for f in (self.out / "steps").glob(f"score-{arm}-train{budget}-s*.json")}
+            runs = {f.stem[len("score-"):]: json.loads(f.read_text())["val_aj"]
+                    for f in (self.out / "steps").glob(f"score-{self.tag(arm, '*', long=long)}.json")}
             if runs:
                 name = f"{arm} ({self.plan.long_steps} steps)" if long else arm
-                ckpts[name] = self.out / "models" / f"{arm}-train{budget}-s{max(runs, key=runs.get)}.pt"
+                ckpts[name] = self.out / "models" / f"{max(runs, key=runs.get)}.pt"
         return run_proxies(self.real_clip, ckpts, self.plan.real_pairs, self.plan.real_warp_frames)
 
 

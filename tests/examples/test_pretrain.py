@@ -223,22 +223,9 @@ def test_a_rerun_does_no_work(smoke, capsys):
     assert json.loads((smoke / "results.json").read_text())["rows"] == json.loads(before)["rows"]
 
 
-def test_the_report_remade_from_the_step_jsons_alone_is_the_same(smoke, tmp_path):
-    """The published steps (examples/pretrain/results/steps/) remake the tables without renders or models."""
-    import shutil
-
-    from examples.pretrain.report import write_report
-
-    shutil.copytree(smoke / "steps", tmp_path / "steps", ignore=shutil.ignore_patterns(".*"))
-    for name in ("commit.txt", "plan.json"):
-        shutil.copyfile(smoke / name, tmp_path / name)
-    r = write_report(tmp_path)
-    assert json.loads(json.dumps(r["rows"], default=float)) == json.loads((smoke / "results.json").read_text())["rows"]
-    assert not (tmp_path / "checkpoints").exists()
-
-
 def test_the_published_tables_remake_from_the_published_steps(tmp_path):
-    """examples/pretrain/results/: its step JSONs and plan give its results.json's rows and contrasts."""
+    """examples/pretrain/results/: its step JSONs and plan alone (no renders, no models) give its
+    results.json's rows and contrasts."""
     import shutil
 
     from examples.pretrain.report import write_report
@@ -250,6 +237,7 @@ def test_the_published_tables_remake_from_the_published_steps(tmp_path):
     want = json.loads((published / "results.json").read_text())
     assert r["rows"] == want["rows"] and r["contrasts"] == want["contrasts"]
     assert (tmp_path / "results.md").read_text() == (published / "results.md").read_text()
+    assert not (tmp_path / "checkpoints").exists()  # no models here: nothing exported
 
 
 def test_each_checkpoint_is_the_best_seed_of_the_arms_best_row(tmp_path):
