@@ -1,12 +1,12 @@
 """The minimal case behind videos that changed with machine load: Mitsuba's vertex normals on a bumpy grid,
-recomputed --repeats times on 1 drjit thread and on --threads threads, against render.normals' numpy sums.
+recomputed --repeats times on 1 drjit thread and on --threads threads, against render.normals' fixed-order sums.
 
     python benchmarks/normals_determinism.py [--grid 300] [--repeats 20] [--threads 2]
 
 Prints how many distinct results (by their bytes) each gives. Mitsuba's recompute_vertex_normals (run by
 every update of a mesh's positions without its normals) adds each face's share into its vertices with atomic
 adds across drjit's threads: on one thread one result, on several a different last bit from run to run, which
-H.264 then spreads over later frames. The numpy sums run in face order: one result.
+H.264 then spreads over later frames. render.normals sums each vertex's corners in one fixed order: one result.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from synthsurg.render.mitsuba_env import import_mitsuba
-    from synthsurg.render.normals import vertex_normals
+    from synthsurg.render.normals import VertexNormals
 
     mi = import_mitsuba("llvm_ad_rgb")
     import drjit as dr
@@ -49,6 +49,7 @@ def main() -> None:
     p["vertex_positions"] = mi.Float(v.ravel())
     p["faces"] = mi.UInt32(faces.astype(np.uint32).ravel())
     p.update()
+    ours_normals = VertexNormals(mi, faces, len(v))
     print(f"{len(faces)} faces, {args.repeats} repeats each")
     for threads in (1, args.threads):
         dr.set_thread_count(threads)
@@ -56,8 +57,8 @@ def main() -> None:
         for _ in range(args.repeats):
             mesh.recompute_vertex_normals()
             seen.add(hashlib.sha256(np.array(mi.traverse(mesh)["vertex_normals"]).tobytes()).hexdigest())
-            ours.add(hashlib.sha256(vertex_normals(v, faces).tobytes()).hexdigest())
-        print(f"{threads} drjit thread(s): Mitsuba's normals {len(seen)} distinct result(s), numpy's {len(ours)}")
+            ours.add(hashlib.sha256(np.array(ours_normals(mi.Float(v.ravel()))).tobytes()).hexdigest())
+        print(f"{threads} drjit thread(s): Mitsuba's normals {len(seen)} distinct result(s), render.normals' {len(ours)}")
 
 
 if __name__ == "__main__":

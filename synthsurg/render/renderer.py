@@ -19,7 +19,7 @@ import numpy as np
 
 from synthsurg.render.cull import faces_in_view
 from synthsurg.render.mitsuba_env import import_mitsuba
-from synthsurg.render.normals import vertex_normals
+from synthsurg.render.normals import VertexNormals, aligned
 from synthsurg.world.charts import rest_points
 from synthsurg.world.rig import IdealView
 from synthsurg.world.timeline import FrameState, World
@@ -89,7 +89,7 @@ class MitsubaRenderer:
         # per part built: (its index, the whole mesh's vertices and faces it holds); a part never in view is left out
         self._parts: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._meshes = {}
-        self._faces: dict[str, np.ndarray] = {}  # each shape's faces (its own vertex indices), for its normals
+        self._normals: dict[str, VertexNormals] = {}  # per shape, what computes its normals from its positions
         for i, part in enumerate(tissue.parts):
             faces = part.first_face + np.flatnonzero(shown[part.faces])
             if not len(faces):
@@ -290,10 +290,11 @@ class MitsubaRenderer:
         mi = self.mi
         mesh = mi.Mesh(name, vertex_count=len(vertices), face_count=len(faces), has_vertex_normals=True,
                        has_vertex_texcoords=uv is not None)
-        self._faces[name] = faces
+        self._normals[name] = VertexNormals(mi, faces, len(vertices))
         p = mi.traverse(mesh)
-        p["vertex_positions"] = mi.Float(np.asarray(vertices, np.float32).ravel())
-        p["vertex_normals"] = mi.Float(vertex_normals(vertices, faces).ravel())
+        positions = self._positions(vertices)
+        p["vertex_positions"] = positions
+        p["vertex_normals"] = self._normals[name](positions)
         p["faces"] = mi.UInt32(np.asarray(faces, np.uint32).ravel())
         if uv is not None:
             p["vertex_texcoords"] = mi.Float(np.asarray(uv, np.float32).ravel())
@@ -326,9 +327,14 @@ class MitsubaRenderer:
         last = self._uploaded.get(key)
         if last is not None and np.array_equal(last, v):
             return
-        self.params[VERTICES.format(shape=key)] = self.mi.Float(v.ravel())
-        self.params[NORMALS.format(shape=key)] = self.mi.Float(vertex_normals(v, self._faces[key]).ravel())
+        positions = self._positions(v)
+        self.params[VERTICES.format(shape=key)] = positions
+        self.params[NORMALS.format(shape=key)] = self._normals[key](positions)
         self._uploaded[key] = v
+
+    def _positions(self, vertices_mm: np.ndarray):
+        """Flat float32 positions as drjit reads them, from a 64-byte aligned buffer (render.normals)."""
+        return self.mi.Float(aligned(np.asarray(vertices_mm, np.float32).ravel()))
 
     def update(self, state: FrameState) -> None:
         mi, p = self.mi, self.params
