@@ -7,6 +7,9 @@ Pure functions of (image, parameters, frame-seeded generator): the same seed giv
 
 from __future__ import annotations
 
+from functools import cache
+from statistics import NormalDist
+
 import cv2 as cv
 import numpy as np
 
@@ -37,6 +40,23 @@ def smoke_layer(width_px: int, height_px: int, t_s: float, seed_rng: np.random.G
     return smoke_density(x, y, t_s, seed_rng)[..., None]
 
 
+NOISE_LEVELS = 1 << 16  # values of the sensor noise's standard normal
+
+
+@cache
+def normal_quantiles() -> np.ndarray:
+    """(65536,) float32: the standard normal's quantiles at the middles of 65536 equal steps of probability, a
+    standard normal to within its tails beyond 4.3 sigma (variance 0.99998)."""
+    inverse = NormalDist().inv_cdf
+    return np.array([inverse((i + 0.5) / NOISE_LEVELS) for i in range(NOISE_LEVELS)], np.float32)
+
+
+def standard_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Standard normal float32 draws by inverse transform from 16 random bits each: four times faster than
+    Generator.standard_normal, which made the sensor noise the largest cost of the image formation."""
+    return normal_quantiles()[rng.integers(0, NOISE_LEVELS, shape, dtype=np.uint16)]
+
+
 def apply_effects(img: np.ndarray, spec: OpticsSpec, noise_rng: np.random.Generator, vignette: np.ndarray | None,
                   haze: np.ndarray | None) -> np.ndarray:
     """One 8-bit view -> the endoscope's 8-bit view (before the lens remap); haze: (H, W, 1) smoke density."""
@@ -54,7 +74,9 @@ def apply_effects(img: np.ndarray, spec: OpticsSpec, noise_rng: np.random.Genera
         noise *= 0.91 / 128
         noise += 0.09
         np.sqrt(noise, out=noise)
-        noise *= spec.noise_levels * noise_rng.standard_normal(x.shape, dtype=np.float32)
+        draws = standard_normal(noise_rng, x.shape)
+        draws *= spec.noise_levels
+        noise *= draws
         x += noise
     x += 0.5
     return np.clip(x, 0, 255, out=x).astype(np.uint8)

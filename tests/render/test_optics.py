@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from synthsurg.render.optics import apply_effects, interlace, next_exposure, smoke_layer, vignette_gain
+from synthsurg.render.optics import (apply_effects, interlace, next_exposure, normal_quantiles, smoke_layer,
+                                     standard_normal, vignette_gain)
 from synthsurg.world.smoke import smoke_density
 from synthsurg.spec import OpticsSpec
 
@@ -49,3 +50,20 @@ def test_smoke_density_in_range_and_drifts():
     # the truth reads the haze at a keypoint with smoke_density: the layer holds the same values
     at = smoke_density(np.float32(17 / 64), np.float32(30 / 48), 2.0, np.random.default_rng(1))
     assert b[30, 17, 0] == pytest.approx(float(at), abs=1e-6)
+
+
+def test_the_noise_quantiles_are_a_symmetric_unit_normal():
+    q = normal_quantiles()
+    assert len(q) == 65536 and np.array_equal(q, -q[::-1]) and np.all(np.diff(q) > 0)
+    assert q.astype(np.float64).std() == pytest.approx(1.0, abs=1e-4)
+    # the middle of the first step of probability, 0.5 / 65536, lies 4.32 sigma below the mean
+    assert q[0] == pytest.approx(-4.3249, abs=1e-3)
+
+
+def test_normal_draws_follow_the_normal_and_their_seed():
+    z = standard_normal(np.random.default_rng(7), (1000, 1000))
+    assert z.dtype == np.float32 and z.shape == (1000, 1000)
+    assert abs(z.mean()) < 0.005 and z.std() == pytest.approx(1.0, abs=0.005)
+    # the share within one sigma is 0.6827 (erf(1/sqrt 2)); its standard error here is 0.0005
+    assert np.mean(np.abs(z) < 1) == pytest.approx(0.6827, abs=0.002)
+    assert np.array_equal(standard_normal(np.random.default_rng(7), (1000, 1000)), z)
