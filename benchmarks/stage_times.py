@@ -4,14 +4,21 @@ a frame and as a share of the wall time, and the per-video set-up in seconds.
     python benchmarks/stage_times.py [--presets mixed] [--videos 2] [--frames 30] [--seed 0] [--tracks 0]
         [--resolution WxH] [--spp N]
 
+The last line per preset is the floor that no change outside Mitsuba moves at the same image: the render
+kernel's execution and the acceleration structure's rebuild.
+
 Each preset of the mix (scaled down as the mix scales it) renders --videos videos one after another in this
 process, as the local executor does. Stages (exclusive times: a stage's time leaves out the stages timed
 inside it):
   world build      spec -> world: meshes, textures, charts, the timeline (build_world)
   scene set-up     the Mitsuba scene: materials and bitmaps, the meshes' upload (MitsubaRenderer())
-  accel update     per frame: vertex and normal upload and the acceleration structure's rebuild (update + sync)
-  render kernel    the frames' render calls, less their kernel compiles
-  kernel compile   drjit's code generation and LLVM compiles wherever they happen (its kernel history)
+  upload           per frame: the moved shapes' positions and their normals' kernels (update, less the rebuild)
+  accel rebuild    Mitsuba's update of the scene: every moved mesh, then the whole acceleration structure
+                   (SceneParameters.update + sync)
+  render kernel    the render kernels' execution (drjit's kernel history)
+  render tracing   the rest of the frames' render calls: Mitsuba tracing the integrator, the tone curve, the copy
+  kernel compile   drjit's code generation (at every launch) and LLVM compiles (of a kernel in no cache),
+                   wherever they happen
   truth rays       ray casts for keypoints, tracks and dense maps (surface_hits)
   writers          the truth files (write_truth) and, on the encoder's own thread, image formation + x264
                    (that thread overlaps the render: its time is not part of the wall time's split)
@@ -31,14 +38,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-STAGES = ("world build", "scene set-up", "accel update", "render kernel", "kernel compile", "truth rays", "writers",
-          "other")
+STAGES = ("world build", "scene set-up", "upload", "accel rebuild", "render kernel", "render tracing", "kernel compile",
+          "truth rays", "writers", "other")
+RENDER = "render tracing"  # render_frame's stage; its kernels' execution is counted as "render kernel"
 ENCODER = "encode (own thread)"
 
 
 class Timers:
-    """Exclusive wall time per stage on the main thread, the encoder thread's time apart, and drjit's compile
-    time taken out of whatever stage compiled."""
+    """Exclusive wall time per stage on the main thread, the encoder thread's time apart, drjit's compile
+    time taken out of whatever stage compiled, and the render calls' kernel execution out of theirs."""
 
     def __init__(self, dr):
         self.dr = dr
@@ -46,8 +54,15 @@ class Timers:
         self._stack: list[list] = []  # [stage, seconds spent in stages timed inside it]
         self._main = threading.get_ident()
 
-    def _compile_s(self) -> float:
-        return sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in self.dr.kernel_history()) / 1e3
+    def _history(self) -> float:
+        """Seconds of compiles since the last call; the kernels' execution is the render kernel's when they ran
+        in a render call (the stage on top), and is left in that stage's time otherwise."""
+        history = self.dr.kernel_history()
+        if self._stack and self._stack[-1][0] == RENDER:
+            executed = sum(k.get("execution_time", 0.0) for k in history) / 1e3
+            self.totals["render kernel"] += executed
+            self._stack[-1][1] += executed  # taken out of the render call's own time, as a stage inside it
+        return sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in history) / 1e3
 
     def wrap(self, owner, name: str, stage: str, sync: bool = False) -> None:
         real = getattr(owner, name)
@@ -60,8 +75,8 @@ class Timers:
                     return real(*a, **k)
                 finally:
                     timers.totals[ENCODER] += time.perf_counter() - t0
+            timers.totals["kernel compile"] += timers._history()  # what ran before belongs to the outer stage
             timers._stack.append([stage, 0.0])
-            timers.totals["kernel compile"] += timers._compile_s()  # what ran before belongs to the outer stage
             t0 = time.perf_counter()
             try:
                 out = real(*a, **k)
@@ -70,7 +85,7 @@ class Timers:
                 return out
             finally:
                 elapsed = time.perf_counter() - t0
-                compiled = timers._compile_s()
+                compiled = timers._history()
                 _, inner = timers._stack.pop()
                 timers.totals["kernel compile"] += compiled
                 timers.totals[stage] += elapsed - inner - compiled
@@ -101,6 +116,7 @@ def main() -> None:
     from synthsurg.pipeline import generate
     from synthsurg.render import optics, renderer
     from synthsurg.spec import load_plan
+    from mitsuba.python.util import SceneParameters
 
     overrides = {"video.n_frames": args.frames}
     if args.resolution:
@@ -114,8 +130,9 @@ def main() -> None:
     R = renderer.MitsubaRenderer
     timers.wrap(stages, "build_world", "world build")
     timers.wrap(R, "__init__", "scene set-up")
-    timers.wrap(R, "update", "accel update", sync=True)
-    timers.wrap(stages, "render_frame", "render kernel")
+    timers.wrap(R, "update", "upload", sync=True)
+    timers.wrap(SceneParameters, "update", "accel rebuild", sync=True)
+    timers.wrap(stages, "render_frame", RENDER)
     timers.wrap(R, "surface_hits", "truth rays")
     timers.wrap(stages, "write_truth", "writers")
     timers.wrap(optics.Endoscope, "__call__", ENCODER)
@@ -139,6 +156,9 @@ def main() -> None:
               f"({100 * setup_s * args.videos / wall:.0f} %)", flush=True)
         for s in (*STAGES, ENCODER):
             print(f"  {s:20s} {1e3 * t.get(s, 0.0) / frames:8.1f} ms/frame  {100 * t.get(s, 0.0) / wall:5.1f} %")
+        floor = t.get("render kernel", 0.0) + t.get("accel rebuild", 0.0)
+        print(f"  floor: render kernel + accel rebuild {1e3 * floor / frames:.1f} ms/frame, {100 * floor / wall:.0f} % "
+              "of the wall time")
     names, frames = list(rows), args.videos * args.frames
     print(f"\nms per frame ({args.videos} videos x {args.frames} frames per preset, the presets one after another in "
           "one process)")
@@ -146,6 +166,8 @@ def main() -> None:
     for s in (*STAGES, ENCODER):
         print(f"{s:20s}" + "".join(f"{1e3 * rows[n][1].get(s, 0.0) / frames:19.1f}" for n in names))
     print(f"{'wall':20s}" + "".join(f"{1e3 * rows[n][0] / frames:19.1f}" for n in names))
+    floor = {n: rows[n][1].get("render kernel", 0.0) + rows[n][1].get("accel rebuild", 0.0) for n in names}
+    print(f"{'floor':20s}" + "".join(f"{1e3 * floor[n] / frames:19.1f}" for n in names))
 
 if __name__ == "__main__":
     main()
