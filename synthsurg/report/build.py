@@ -108,7 +108,10 @@ def box_section(subset: str, series: list[tuple[str, dict]], out: Path) -> str:
                              "Rob 2D and Acc 2D over the frames inside each event type's events (every anchor of "
                              "the keypoint the events belong to). 'all difficult': its frames are all difficult, "
                              "so the protocol scores none of them; 'no scored frame': none was scored (some "
-                             "not visible, or no longer tracked)."))
+                             "not visible, or no longer tracked). Inside an occlusion the target is hidden, so a "
+                             "frame where the tracker still reports a box counts against its robustness (the "
+                             "protocol's excess frames): a tracker that never reports the target lost scores 0 "
+                             "there."))
     rows = []
     for label, d in series:
         for case, c in d["cases"].items():

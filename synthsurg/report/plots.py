@@ -83,7 +83,7 @@ def accuracy_robustness(subset: str, series: Series, dim: str) -> Figure:
             if s is None:
                 continue
             ax.plot([_num(s.get(x_key))], [_num(s.get(y_key))], marker="o" if where is None else "s", ls="none",
-                    ms=8, color=colour(i), label=label)
+                    ms=8, color=colour(i), label=label, clip_on=False, zorder=3)  # a marker on the edge stays whole
         ax.set_title(name, fontsize=9)
         ax.set_xlim(-0.03, 1.05)
         if dim == "2d":
