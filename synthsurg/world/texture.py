@@ -78,11 +78,20 @@ def byte(x: np.ndarray) -> np.ndarray:
     return np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
 
 
+@functools.lru_cache(maxsize=2)
+def frequency_radius(size: int) -> np.ndarray:
+    """(size, size) read-only: each FFT bin's frequency in cycles per tile, made once per size (a fifth of
+    periodic_noise's time)."""
+    f = np.fft.fftfreq(size) * size
+    k = np.hypot(*np.meshgrid(f, f, indexing="ij"))
+    k.setflags(write=False)
+    return k
+
+
 def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
     """Tileable fractal noise in [0, 1]: random phases, amplitude ~ 1 / frequency^slope, no
     frequencies below `lowest` cycles per tile."""
-    f = np.fft.fftfreq(size) * size
-    k = np.hypot(*np.meshgrid(f, f, indexing="ij"))
+    k = frequency_radius(size)
     amp = np.where(k >= lowest, 1.0 / np.maximum(k, 1) ** slope, 0.0)
     spectrum = amp * np.exp(2j * np.pi * rng.random((size, size)))
     x = np.real(np.fft.ifft2(spectrum)).astype(np.float32)

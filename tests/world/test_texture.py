@@ -3,7 +3,8 @@
 import numpy as np
 
 from synthsurg.world import make_textures
-from synthsurg.world.texture import MAP_NAMES, PALETTES, load_maps, periodic_noise, tissue_maps, vessel_mask
+from synthsurg.world.texture import (MAP_NAMES, PALETTES, frequency_radius, load_maps, periodic_noise, tissue_maps,
+                                     vessel_mask)
 
 
 def seam_step(img: np.ndarray) -> float:
@@ -169,3 +170,10 @@ def test_taking_vessels_off_leaves_the_albedo_outside_its_patches_even_where_a_b
     assert np.array_equal(out[w == 0], albedo[w == 0])  # the rest is 1.23 in red there, not clipped to 1
     # where all of the paint comes off: green (100/255 - 0.9 x 0.502 x 0.2) / (1 - 0.9 x 0.502) x 255 = 140.4, blue 136.2
     assert np.all(out[w == 1] == [255, 140, 136])
+
+
+def test_frequency_radius_is_each_bins_cycles_per_tile_and_shared_read_only():
+    # fftfreq(4) * 4 = (0, 1, -2, -1): bin (i, j) lies sqrt(f_i^2 + f_j^2) cycles from the origin
+    f = [0, 1, -2, -1]
+    assert np.array_equal(frequency_radius(4), [[np.hypot(a, b) for b in f] for a in f])
+    assert frequency_radius(4) is frequency_radius(4) and not frequency_radius(4).flags.writeable
