@@ -138,7 +138,8 @@ def main() -> None:
     timers.wrap(optics.Endoscope, "__call__", ENCODER)
     timers.wrap(video.StereoVideoWriter, "write", ENCODER)
     assert writers  # the sinks use format.video's writer, wrapped above
-    rows = {}
+    rows = {}  # preset -> (wall s, stage totals s, floor s)
+    frames = args.videos * args.frames
     for spec in plan.choices:
         timers.totals.clear()
         with tempfile.TemporaryDirectory() as tmp:
@@ -148,26 +149,24 @@ def main() -> None:
             wall = time.perf_counter() - t0
         t = dict(timers.totals)
         t["other"] = wall - sum(t.get(s, 0.0) for s in STAGES if s != "other")
-        rows[spec.name] = (wall, t)
-        frames = args.videos * args.frames
+        floor = t.get("render kernel", 0.0) + t.get("accel rebuild", 0.0)
+        rows[spec.name] = (wall, t, floor)
         setup_s = (t.get("world build", 0.0) + t.get("scene set-up", 0.0)) / args.videos
         print(f"{spec.name} ({spec.video.width_px}x{spec.video.height_px}, {spec.video.spp} spp): {wall:.1f} s for "
               f"{args.videos} x {args.frames} frames; set-up {setup_s:.2f} s a video "
               f"({100 * setup_s * args.videos / wall:.0f} %)", flush=True)
         for s in (*STAGES, ENCODER):
             print(f"  {s:20s} {1e3 * t.get(s, 0.0) / frames:8.1f} ms/frame  {100 * t.get(s, 0.0) / wall:5.1f} %")
-        floor = t.get("render kernel", 0.0) + t.get("accel rebuild", 0.0)
         print(f"  floor: render kernel + accel rebuild {1e3 * floor / frames:.1f} ms/frame, {100 * floor / wall:.0f} % "
               "of the wall time")
-    names, frames = list(rows), args.videos * args.frames
+    names = list(rows)
     print(f"\nms per frame ({args.videos} videos x {args.frames} frames per preset, the presets one after another in "
           "one process)")
     print(f"{'stage':20s}" + "".join(f"{n[:18]:>19s}" for n in names))
     for s in (*STAGES, ENCODER):
         print(f"{s:20s}" + "".join(f"{1e3 * rows[n][1].get(s, 0.0) / frames:19.1f}" for n in names))
     print(f"{'wall':20s}" + "".join(f"{1e3 * rows[n][0] / frames:19.1f}" for n in names))
-    floor = {n: rows[n][1].get("render kernel", 0.0) + rows[n][1].get("accel rebuild", 0.0) for n in names}
-    print(f"{'floor':20s}" + "".join(f"{1e3 * floor[n] / frames:19.1f}" for n in names))
+    print(f"{'floor':20s}" + "".join(f"{1e3 * rows[n][2] / frames:19.1f}" for n in names))
 
 if __name__ == "__main__":
     main()

@@ -292,19 +292,19 @@ def plots(r: dict, out: Path) -> None:
     curves = r.get("curves") or {}
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
-        rids = sorted({name.rpartition(" s")[0] for name in curves})
-        colour = dict(zip(rids, plt.cm.tab10.colors))
+        row_of = {name: name.rpartition(" s")[0] for name in curves}
+        rids = sorted(set(row_of.values()))
+        style = {rid: dict(color=c, linestyle="--" if rid.endswith("steps") else "-")
+                 for rid, c in zip(rids, plt.cm.tab10.colors)}
         for name, c in curves.items():
-            rid = name.rpartition(" s")[0]
             if not c.get("step"):
                 continue
-            style = dict(color=colour[rid], linestyle="--" if rid.endswith("steps") else "-", alpha=0.7, linewidth=1)
-            axes[0].plot(c["step"][1:], c["train_loss"][1:], **style)
-            axes[1].plot(c["step"], c["val_aj"], marker=".", markersize=3, **style)
+            axes[0].plot(c["step"][1:], c["train_loss"][1:], alpha=0.7, linewidth=1, **style[row_of[name]])
+            axes[1].plot(c["step"], c["val_aj"], marker=".", markersize=3, alpha=0.7, linewidth=1,
+                         **style[row_of[name]])
         for rid in rids:  # one legend entry per row, however many seeds it has
-            n = sum(name.rpartition(" s")[0] == rid for name in curves)
-            axes[1].plot([], [], color=colour[rid], linestyle="--" if rid.endswith("steps") else "-",
-                         label=f"{rid} ({n} seed{'s' if n > 1 else ''})")
+            n = list(row_of.values()).count(rid)
+            axes[1].plot([], [], **style[rid], label=f"{rid} ({n} seed{'s' if n > 1 else ''})")
         axes[0].set_xlabel("step")
         axes[0].set_ylabel("train loss")
         axes[1].set_xlabel("step")
