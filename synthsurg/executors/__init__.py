@@ -19,6 +19,7 @@ from typing import Callable
 
 from synthsurg.errors import InputError
 from synthsurg.executors.lock import LOCK_NAME
+from synthsurg.executors.memory import release_freed_memory
 from synthsurg.outputs import VideoOutputs
 from synthsurg.spec import SceneSpec
 
@@ -49,8 +50,12 @@ class VideoTask:
     def render(self, on_frames: Callable[[int], None] = lambda n: None) -> None:
         from synthsurg import stages
 
-        stages.render_video(self.spec, self.seed, self.index, Path(self.folder), self.video_id, self.outputs,
-                            on_frames=on_frames)
+        try:  # a video's set-up and frames free hundreds of MB, which the next video would not reuse all of
+            stages.render_video(self.spec, self.seed, self.index, Path(self.folder), self.video_id, self.outputs,
+                                on_frames=on_frames)
+        finally:
+            release_freed_memory()
+
 
 
 def one_line(e: BaseException) -> str:

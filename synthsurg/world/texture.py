@@ -75,7 +75,9 @@ class TissueMaps:
 
 def byte(x: np.ndarray) -> np.ndarray:
     """Fractions in [0, 1] as rounded uint8 code values (clipped)."""
-    return np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
+    y = x * 255  # in place from here: a texture's float copies are 12 MB each
+    y += 0.5
+    return np.clip(y, 0, 255, out=y).astype(np.uint8)
 
 
 @functools.lru_cache(maxsize=2)
@@ -92,9 +94,17 @@ def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowe
     """Tileable fractal noise in [0, 1]: random phases, amplitude ~ 1 / frequency^slope, no
     frequencies below `lowest` cycles per tile."""
     k = frequency_radius(size)
-    amp = np.where(k >= lowest, 1.0 / np.maximum(k, 1) ** slope, 0.0)
-    spectrum = amp * np.exp(2j * np.pi * rng.random((size, size)))
-    x = np.real(np.fft.ifft2(spectrum)).astype(np.float32)
+    spectrum = 2j * np.pi * rng.random((size, size))
+    np.exp(spectrum, out=spectrum)  # in place, as below (the same values): a 1024 px noise's arrays are 16 MB each
+    amp = np.maximum(k, 1)
+    np.power(amp, slope, out=amp)
+    np.divide(1.0, amp, out=amp)
+    amp[k < lowest] = 0.0
+    spectrum *= amp
+    del amp
+    x = np.fft.ifft2(spectrum)
+    del spectrum
+    x = x.real.astype(np.float32)
     return (x - x.min()) / max(float(x.max() - x.min()), 1e-9)
 
 
@@ -110,7 +120,7 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: in
     (`sharp` widens them by up to 1.4x before their line width rounds to whole texels, and cuts the
     size-dependent part of every vessel's edge blur by up to 70 %: crisp lines that stay visible a pixel
     wide at the working distance)."""
-    big = np.zeros((3 * size, 3 * size), np.float32)
+    mask = np.zeros((size, size), np.float32)  # the 3 x 3 canvas the lines are drawn on, folded onto one tile
     trees = [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), rng.uniform(1.5, 7.0) * size / 512 * width, 0,
               rng.uniform(0.4, 1.0)) for _ in range(count)]
     trees += [(rng.uniform(0, size, 2), rng.uniform(0, 2 * np.pi), (1 + 0.4 * sharp) * size / 512, 2,
@@ -129,26 +139,36 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: in
                               strength * 0.8))
         line = np.array(pts)
         line -= np.floor(line[0] / size) * size  # start inside the middle tile of the 3 x 3 canvas
-        _draw_max(big, np.round(line + size).astype(np.int32), max(1, int(round(width))), strength)
-    mask = big.reshape(3, size, 3, size).max(axis=(0, 2))  # fold the canvas onto one tile
+        _draw_max(mask, np.round(line + size).astype(np.int32), max(1, int(round(width))), strength)
     sigma = (1 - 0.7 * sharp) * 0.8 * size / 512 + 0.3
     pad = min(size, 4 * int(np.ceil(sigma)) + 4)  # past the kernel's reach: the blur of a tiling mask
     return cv.GaussianBlur(np.pad(mask, pad, mode="wrap"), (0, 0), sigma)[pad:pad + size, pad:pad + size]
 
 
-def _draw_max(canvas: np.ndarray, line_px: np.ndarray, thickness: int, strength: float) -> None:
-    """canvas = max(canvas, strength x the anti-aliased polyline), drawn on a layer of the line's bounding box
-    only (the same pixels as a layer the canvas's size, a fraction of its cost); a line that leaves the canvas
-    is drawn on the whole of it, so OpenCV clips it as before."""
+def _draw_max(tile: np.ndarray, line_px: np.ndarray, thickness: int, strength: float) -> None:
+    """tile = max(tile, strength x the anti-aliased polyline) folded onto it, the polyline lying on a 3 x 3
+    canvas of tiles: drawn on a layer of its bounding box only (the same pixels as a layer the canvas's size, a
+    fraction of its cost and memory); a line that leaves the canvas is drawn on the whole of it, so OpenCV
+    clips it as before."""
+    size = tile.shape[0]
     pad = thickness + 2
     lo = line_px.min(axis=0) - pad
     hi = line_px.max(axis=0) + pad + 1
-    if lo.min() < 0 or hi[0] > canvas.shape[1] or hi[1] > canvas.shape[0]:
-        lo, hi = np.zeros(2, line_px.dtype), np.array(canvas.shape[::-1])
-    layer = np.zeros((hi[1] - lo[1], hi[0] - lo[0]), canvas.dtype)
+    if lo.min() < 0 or hi.max() > 3 * size:
+        lo, hi = np.zeros(2, line_px.dtype), np.full(2, 3 * size, line_px.dtype)
+    layer = np.zeros((hi[1] - lo[1], hi[0] - lo[0]), tile.dtype)
     cv.polylines(layer, [line_px - lo], False, 1.0, thickness=thickness, lineType=cv.LINE_AA)
-    window = canvas[lo[1]:hi[1], lo[0]:hi[0]]
-    np.maximum(window, strength * layer, out=window)
+    layer *= strength
+    for y0, y1 in _tile_spans(int(lo[1]), int(hi[1]), size):  # the layer's pieces in each tile of the canvas
+        for x0, x1 in _tile_spans(int(lo[0]), int(hi[0]), size):
+            window = tile[y0 % size:(y0 % size) + y1 - y0, x0 % size:(x0 % size) + x1 - x0]
+            np.maximum(window, layer[y0 - lo[1]:y1 - lo[1], x0 - lo[0]:x1 - lo[0]], out=window)
+
+
+def _tile_spans(start: int, stop: int, size: int) -> list[tuple[int, int]]:
+    """[start, stop) cut where it crosses a multiple of size."""
+    cuts = [start, *range((start // size + 1) * size, stop, size), stop]
+    return list(zip(cuts[:-1], cuts[1:]))
 
 
 def lobules(rng: np.random.Generator, size: int, count: int) -> np.ndarray:
@@ -184,7 +204,10 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     """The maps with the albedo's hue turned by hue_deg and its saturation scaled (domain randomisation)."""
     if hue_deg == 0 and saturation == 1:
         return maps
-    hsv = cv.cvtColor(maps.albedo.astype(np.float32) / 255, cv.COLOR_RGB2HSV)  # H in degrees
+    rgb = maps.albedo.astype(np.float32)
+    rgb /= 255
+    hsv = cv.cvtColor(rgb, cv.COLOR_RGB2HSV)  # H in degrees
+    del rgb
     hsv[..., 0] = (hsv[..., 0] + hue_deg) % 360
     hsv[..., 1] = np.clip(hsv[..., 1] * saturation, 0, 1)
     rgb = cv.cvtColor(hsv, cv.COLOR_HSV2RGB)
@@ -218,15 +241,20 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
         return maps
     size = maps.vessels.shape[0]
     layer = (maps.vessels.astype(np.float32) / 255)[..., None]
-    img, colour = maps.albedo.astype(np.float32) / 255, np.asarray(colour, np.float32)
+    img, colour = maps.albedo.astype(np.float32), np.asarray(colour, np.float32)
+    img /= 255  # in place, as below (the same values): the albedo's float copies are 12 MB each
     if density > 1:
         copy = np.roll(np.rot90(layer, int(rng.integers(1, 4))), tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1))
         paint = 0.9 * copy * vessel_patches(rng, size, density - 1)[..., None]
-        img = img * (1 - paint) + colour * paint
+        img *= 1 - paint
+        img += colour * paint
     else:
-        rest = np.maximum((img - 0.9 * layer * colour) / (1 - 0.9 * layer), 0)
+        img -= 0.9 * layer * colour
+        img /= 1 - 0.9 * layer
+        np.maximum(img, 0, out=img)  # the rest
         kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))[..., None]
-        img = rest * (1 - kept) + colour * kept
+        img *= 1 - kept
+        img += colour * kept
     return replace(maps, albedo=byte(img))
 
 

@@ -138,24 +138,28 @@ def test_sharp_vessels_have_crisper_edges_and_violet_patches_turn_blue():
     assert mean_b(0.6) < mean_b(0.0) - 1  # CIELAB b*: violet-grey patches move the tissue towards blue
 
 
-def test_lines_drawn_on_their_bounding_box_are_the_lines_drawn_on_the_whole_canvas():
+def test_lines_folded_from_their_bounding_box_are_the_lines_drawn_on_the_whole_canvas_folded():
+    """The vessels' lines lie on a 3 x 3 canvas of tiles: each drawn on its bounding box and folded onto the
+    tile is the whole canvas drawn, then folded (the maximum over its 9 tiles)."""
     import cv2 as cv
 
     from synthsurg.world.texture import _draw_max
 
-    lines = [np.array([[10, 12], [30, 40], [52, 18]], np.int32),  # inside the canvas
-             np.array([[80, 50], [100, 20]], np.int32),  # leaves it on the right: clipped as before
+    lines = [np.array([[40, 44], [60, 70], [50, 50]], np.int32),  # inside the middle tile
+             np.array([[20, 40], [70, 50]], np.int32),  # across three tiles
+             np.array([[80, 50], [100, 20]], np.int32),  # leaves the canvas on the right: clipped there
              np.array([[3, 30], [20, 31]], np.int32),  # its box reaches the left edge (thickness 1) or past it
-             np.array([[40, 60], [90, 60]], np.int32)]  # its box ends at the bottom (thickness 1) of a wide canvas
+             np.array([[40, 95], [90, 95]], np.int32)]  # on the canvas's bottom row
     for thickness in (1, 3):
-        canvas = np.full((64, 96), 0.2, np.float32)
-        expected = canvas.copy()
+        tile = np.full((32, 32), 0.2, np.float32)
+        canvas = np.zeros((96, 96), np.float32)
         for line in lines:
             layer = np.zeros_like(canvas)
             cv.polylines(layer, [line], False, 1.0, thickness=thickness, lineType=cv.LINE_AA)
-            expected = np.maximum(expected, 0.7 * layer)
-            _draw_max(canvas, line, thickness, 0.7)
-        assert np.array_equal(canvas, expected) and (expected > 0.2).sum() > 60 * thickness
+            canvas = np.maximum(canvas, 0.7 * layer)
+            _draw_max(tile, line, thickness, 0.7)
+        expected = np.maximum(0.2, canvas.reshape(3, 32, 3, 32).max(axis=(0, 2)))
+        assert np.array_equal(tile, expected) and (expected > 0.2).sum() > 60 * thickness
 
 
 def test_taking_vessels_off_leaves_the_albedo_outside_its_patches_even_where_a_byte_was_clipped():
