@@ -138,6 +138,10 @@ def main() -> None:
     timers.wrap(optics.Endoscope, "__call__", ENCODER)
     timers.wrap(video.StereoVideoWriter, "write", ENCODER)
     assert writers  # the sinks use format.video's writer, wrapped above
+    # the process's imports and first uses (once per process, not per video) kept out of the first preset's row:
+    # one world and scene of it made before the timers start
+    stages._scene(plan.choices[0], args.seed, 10_000, plan.choices[0].video.spp, "llvm_ad_rgb")
+    timers.totals.clear()
     rows = {}  # preset -> (wall s, stage totals s, floor s)
     frames = args.videos * args.frames
     for spec in plan.choices:
