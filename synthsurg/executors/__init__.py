@@ -50,12 +50,11 @@ class VideoTask:
     def render(self, on_frames: Callable[[int], None] = lambda n: None) -> None:
         from synthsurg import stages
 
-        try:  # a video's set-up and frames free hundreds of MB, which the next video would not reuse all of
+        try:
             stages.render_video(self.spec, self.seed, self.index, Path(self.folder), self.video_id, self.outputs,
                                 on_frames=on_frames)
-        finally:
+        finally:  # what the video freed (hundreds of MB) goes back to the system
             release_freed_memory()
-
 
 
 def one_line(e: BaseException) -> str:
