@@ -125,6 +125,9 @@ def main() -> None:
     if args.spp:
         overrides["video.spp"] = args.spp
     plan = load_plan(args.presets, overrides)
+    # the process's imports and first uses (once per process, not per video) kept out of the first preset's row:
+    # one world and scene of it made before the timers are in place
+    stages._scene(plan.choices[0], args.seed, 10_000, plan.choices[0].video.spp, "llvm_ad_rgb")
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     timers = Timers(dr)
     R = renderer.MitsubaRenderer
@@ -138,10 +141,6 @@ def main() -> None:
     timers.wrap(optics.Endoscope, "__call__", ENCODER)
     timers.wrap(video.StereoVideoWriter, "write", ENCODER)
     assert writers  # the sinks use format.video's writer, wrapped above
-    # the process's imports and first uses (once per process, not per video) kept out of the first preset's row:
-    # one world and scene of it made before the timers start
-    stages._scene(plan.choices[0], args.seed, 10_000, plan.choices[0].video.spp, "llvm_ad_rgb")
-    timers.totals.clear()
     rows = {}  # preset -> (wall s, stage totals s, floor s)
     frames = args.videos * args.frames
     for spec in plan.choices:

@@ -8,14 +8,25 @@ without this a run's resident memory grows over its videos, in steps at the larg
 from __future__ import annotations
 
 import ctypes
+import functools
+
+
+@functools.lru_cache(maxsize=1)
+def _malloc_trim():
+    """glibc's int malloc_trim(size_t pad), or None where the C library is not glibc."""
+    try:
+        trim = ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):
+        return None
+    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
+    return trim
 
 
 def release_freed_memory() -> bool:
     """malloc_trim(0): hand the freed pages of every arena back to the system. False where the C library is
     not glibc (nothing is done there)."""
-    try:
-        trim = ctypes.CDLL("libc.so.6").malloc_trim
-    except (OSError, AttributeError):
+    trim = _malloc_trim()
+    if trim is None:
         return False
     trim(0)
     return True

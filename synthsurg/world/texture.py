@@ -97,7 +97,7 @@ def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowe
     spectrum = 2j * np.pi * rng.random((size, size))
     np.exp(spectrum, out=spectrum)  # in place, as below (the same values): a 1024 px noise's arrays are 16 MB each
     amp = np.maximum(k, 1)
-    np.power(amp, slope, out=amp)
+    amp **= slope  # the operator, as before: numpy takes its shortcuts for it (** 2 is a square)
     np.divide(1.0, amp, out=amp)
     amp[k < lowest] = 0.0
     spectrum *= amp
@@ -146,7 +146,7 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: in
 
 
 def _draw_max(tile: np.ndarray, line_px: np.ndarray, thickness: int, strength: float) -> None:
-    """tile = max(tile, strength x the anti-aliased polyline) folded onto it, the polyline lying on a 3 x 3
+    """tile (size, size) = max(tile, strength x the anti-aliased polyline) folded onto it, the polyline on a 3 x 3
     canvas of tiles: drawn on a layer of its bounding box only (the same pixels as a layer the canvas's size, a
     fraction of its cost and memory); a line that leaves the canvas is drawn on the whole of it, so OpenCV
     clips it as before."""
