@@ -44,7 +44,7 @@ def faces_in_view(world: World, views: tuple[IdealView, IdealView], margin: floa
     w, h = world.rig.width_px, world.rig.height_px
     for f in range(world.n_frames):
         for offset in dict.fromkeys((0.0, *subframe_offsets(world.spec.optics))):  # sharp frames and sub-frames
-            state = world.state(f, offset, blood=False)
+            state = world.state(f, offset, blood=False, tools=False)
             rest = ~seen  # only the vertices not yet seen need projecting
             x = state.tissue_mm[rest]
             now = np.zeros(len(x), bool)

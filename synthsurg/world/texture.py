@@ -10,6 +10,7 @@ synthsurg/world/make_textures.py writes the committed library (textures/NAME_{al
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import cv2 as cv
 import numpy as np
 
 from synthsurg.spec import MAP_NAMES, TEXTURES_DIR
+from synthsurg.world.blocks import in_blocks
 
 
 @dataclass(frozen=True)
@@ -74,10 +76,17 @@ class TissueMaps:
 
 
 def byte(x: np.ndarray) -> np.ndarray:
-    """Fractions in [0, 1] as rounded uint8 code values (clipped)."""
-    y = x * 255  # in place from here: a texture's float copies are 12 MB each
-    y += 0.5
-    return np.clip(y, 0, 255, out=y).astype(np.uint8)
+    """Fractions in [0, 1] as rounded uint8 code values (clipped), in blocks on the process's cores."""
+    out = np.empty(x.shape, np.uint8)
+    flat, out_flat = x.reshape(-1), out.reshape(-1)
+
+    def code(r: slice) -> None:
+        y = flat[r] * 255
+        y += 0.5
+        out_flat[r] = np.clip(y, 0, 255, out=y)  # the cast truncates, as astype does
+
+    in_blocks(code, len(flat), 1 << 16)
+    return out
 
 
 @functools.lru_cache(maxsize=2)
@@ -92,20 +101,31 @@ def frequency_radius(size: int) -> np.ndarray:
 
 def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
     """Tileable fractal noise in [0, 1]: random phases, amplitude ~ 1 / frequency^slope, no
-    frequencies below `lowest` cycles per tile."""
+    frequencies below `lowest` cycles per tile. On the process's cores (blocks.in_blocks)."""
     k = frequency_radius(size)
-    spectrum = 2j * np.pi * rng.random((size, size))
-    np.exp(spectrum, out=spectrum)  # in place, as below (the same values): a 1024 px noise's arrays are 16 MB each
-    amp = np.maximum(k, 1)
-    amp **= slope  # the operator, as before: numpy takes its shortcuts for it (** 2 is a square)
-    np.divide(1.0, amp, out=amp)
-    amp[k < lowest] = 0.0
-    spectrum *= amp
-    del amp
-    x = np.fft.ifft2(spectrum)
+    phase = rng.random((size, size))
+    phase *= 2 * np.pi
+    spectrum = np.empty((size, size), complex)  # a 1024 px noise's arrays are 16 MB each: made once, filled in place
+
+    def rows(r: slice) -> None:  # the amplitude times e^(i phase), then the inverse FFT along the rows (ifft2's first)
+        amp = np.maximum(k[r], 1)
+        amp **= slope  # the operator: numpy takes its shortcuts for it (** 2 is a square)
+        np.divide(1.0, amp, out=amp)
+        amp[k[r] < lowest] = 0.0
+        np.cos(phase[r], out=spectrum.real[r])  # cos + i sin: the values np.exp gives a pure imaginary, in half the time
+        np.sin(phase[r], out=spectrum.imag[r])
+        spectrum[r] *= amp
+        np.fft.ifft(spectrum[r], axis=1, out=spectrum[r])
+
+    in_blocks(rows, size)
+    del phase
+    in_blocks(lambda c: np.fft.ifft(spectrum[:, c], axis=0, out=spectrum[:, c]), size)
+    x = spectrum.real.astype(np.float32)
     del spectrum
-    x = x.real.astype(np.float32)
-    return (x - x.min()) / max(float(x.max() - x.min()), 1e-9)
+    lo = x.min()
+    x -= lo
+    x /= max(float(x.max()), 1e-9)
+    return x
 
 
 def contrast(x: np.ndarray, gain: float) -> np.ndarray:
@@ -127,15 +147,17 @@ def vessel_mask(rng: np.random.Generator, size: int, count: int, capillaries: in
                rng.uniform(0.5, 0.9))
               for _ in range(capillaries * count)]
     stack = trees
+    step = 6 * size / 512
     while stack:
         p, ang, width, depth, strength = stack.pop()
-        pts = [p.copy()]
+        x, y = p  # in Python floats: the same arithmetic as numpy's (and libm's cos and sin), a fraction of its time
+        pts = [(x, y)]
         for _ in range(int(rng.integers(20, 60))):
             ang += rng.normal(0, 0.25)
-            p = p + 6 * size / 512 * np.array([np.cos(ang), np.sin(ang)])
-            pts.append(p.copy())
+            x, y = x + step * math.cos(ang), y + step * math.sin(ang)
+            pts.append((x, y))
             if depth < 3 and rng.random() < 0.04:
-                stack.append((p.copy(), ang + rng.choice([-1, 1]) * rng.uniform(0.4, 1.0), width * 0.6, depth + 1,
+                stack.append(((x, y), ang + rng.choice([-1, 1]) * rng.uniform(0.4, 1.0), width * 0.6, depth + 1,
                               strength * 0.8))
         line = np.array(pts)
         line -= np.floor(line[0] / size) * size  # start inside the middle tile of the 3 x 3 canvas
@@ -208,10 +230,14 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     rgb /= 255
     hsv = cv.cvtColor(rgb, cv.COLOR_RGB2HSV)  # H in degrees
     del rgb
-    hsv[..., 0] = (hsv[..., 0] + hue_deg) % 360
-    hsv[..., 1] = np.clip(hsv[..., 1] * saturation, 0, 1)
-    rgb = cv.cvtColor(hsv, cv.COLOR_HSV2RGB)
-    return replace(maps, albedo=byte(rgb))
+    h, s = hsv[..., 0], hsv[..., 1]
+    h += hue_deg
+    below, above = h < 0, h >= 360  # h % 360 of numpy (the same bits), in a fraction of its time
+    np.add(h, 360, out=h, where=below)
+    np.subtract(h, 360, out=h, where=above)
+    s *= saturation
+    np.clip(s, 0, 1, out=s)
+    return replace(maps, albedo=byte(cv.cvtColor(hsv, cv.COLOR_HSV2RGB)))
 
 
 def vessel_patches(rng: np.random.Generator, size: int, share: float) -> np.ndarray:
@@ -240,22 +266,36 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
     if density == 1:
         return maps
     size = maps.vessels.shape[0]
-    layer = (maps.vessels.astype(np.float32) / 255)[..., None]
-    img, colour = maps.albedo.astype(np.float32), np.asarray(colour, np.float32)
-    img /= 255  # in place, as below (the same values): the albedo's float copies are 12 MB each
+    layer = maps.vessels.astype(np.float32) / 255
+    colour = rgb(colour)
+    img = np.empty((3, size, size), np.float32)  # planar, as tissue_maps paints it
     if density > 1:
-        copy = np.roll(np.rot90(layer, int(rng.integers(1, 4))), tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1))
-        paint = 0.9 * copy * vessel_patches(rng, size, density - 1)[..., None]
-        img *= 1 - paint
-        img += colour * paint
+        copy = np.ascontiguousarray(  # np.roll keeps rot90's transposed layout: slow to combine with row-major arrays
+            np.roll(np.rot90(layer, int(rng.integers(1, 4))), tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1)))
+        paint = 0.9 * copy * vessel_patches(rng, size, density - 1)
+        del copy
+
+        def repaint(r: slice) -> None:
+            im = img[:, r]
+            im[:] = maps.albedo[r].transpose(2, 0, 1)
+            im /= 255
+            im *= 1 - paint[r]
+            im += colour * paint[r]
     else:
-        img -= 0.9 * layer * colour
-        img /= 1 - 0.9 * layer
-        np.maximum(img, 0, out=img)  # the rest
-        kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))[..., None]
-        img *= 1 - kept
-        img += colour * kept
-    return replace(maps, albedo=byte(img))
+        kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))
+
+        def repaint(r: slice) -> None:
+            im, lay = img[:, r], layer[r]
+            im[:] = maps.albedo[r].transpose(2, 0, 1)
+            im /= 255
+            im -= 0.9 * lay * colour
+            im /= 1 - 0.9 * lay
+            np.maximum(im, 0, out=im)  # the rest
+            im *= 1 - kept[r]
+            im += colour * kept[r]
+
+    in_blocks(repaint, size)  # texel by texel, on the process's cores
+    return replace(maps, albedo=cv.merge(list(byte(img))))
 
 
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:
@@ -265,30 +305,48 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
     fat = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.fat_amount)) * 6, 0, 1)
     blood = np.clip((periodic_noise(rng, size, 1.8, 3) - (1 - palette.blood_amount)) * 4, 0, 1)
     v = vessel_mask(rng, size, palette.vessels, palette.capillaries, palette.vessel_width, palette.sharp)
-    g = palette.grain
-    if palette.even:  # fat and sheets: less mottled than mucosa
-        img = np.array(palette.mucosa, np.float32) * (0.85 + 0.25 * mottle[..., None]) * (1 - 0.1 * g + 0.2 * g * fine[..., None])
-    else:
-        img = np.array(palette.mucosa, np.float32) * (0.5 + 0.7 * mottle[..., None]) * (1 - 0.3 * g + 0.6 * g * fine[..., None])
-    img = img * (1 - fat[..., None]) + np.array(palette.fat, np.float32) * (0.8 + 0.2 * fine[..., None]) * fat[..., None]
-    img = img * (1 - 0.6 * blood[..., None]) + np.array([0.35, 0.04, 0.04], np.float32) * 0.6 * blood[..., None]
     # wet where the film pools (and on blood), dry elsewhere; fat lobules and vessels stand out in relief
     wet = np.clip((periodic_noise(rng, size, 2.0, 2) - (1 - palette.wet)) * 5 + blood, 0, 1)
+    roughness = byte(1 - wet)
+    del wet
     if palette.patchy:  # drawn after the rest, so palettes without it are what they were
         v = v * np.clip((periodic_noise(rng, size, 2.0, 2) - palette.patchy) * 4 + 1, 0, 1)
-    if palette.violet:  # drawn after the rest, so palettes without it are what they were
-        patch = np.clip((periodic_noise(rng, size, 2.2, 2) - (1 - palette.violet)) * 3, 0, 1)[..., None]
-        img = img * (1 - 0.7 * patch) + 0.7 * patch * np.array([0.60, 0.50, 0.66], np.float32) * (0.6 + 0.5 * mottle[..., None])
-    relief = 0.5 * relief_noise + 0.3 * fat + 0.4 * v + 0.2 * mottle
-    img = img * (1 - 0.9 * v[..., None]) + np.array(palette.vessel, np.float32) * 0.9 * v[..., None]
-    if palette.lobular:
-        cells = lobules(rng, size, int(0.0008 * size * size))
-        septa = palette.lobular * (1 - cells[..., None]) ** 6  # thin, pinkish-orange, with small vessels
-        img = img * (0.8 + 0.2 * cells[..., None]) * (1 - 0.5 * septa) + 0.5 * septa * np.array([0.85, 0.55, 0.35], np.float32)
-        relief = relief + 0.8 * palette.lobular * cells
-    relief = (relief - relief.min()) / max(float(relief.max() - relief.min()), 1e-9)
+    violet = np.clip((periodic_noise(rng, size, 2.2, 2) - (1 - palette.violet)) * 3, 0, 1) if palette.violet else None
+    cells = lobules(rng, size, int(0.0008 * size * size)) if palette.lobular else None
+    g = palette.grain
+    img = np.empty((3, size, size), np.float32)  # planar: each colour's plane broadcast over whole rows (fast)
+    relief = np.empty((size, size), np.float32)
 
-    return TissueMaps(byte(img), byte(1 - wet), byte(relief), byte(v))
+    def paint(r: slice) -> None:  # texel by texel, so on the process's cores (blocks.in_blocks)
+        m, f, fa, b, vv = mottle[r], fine[r], fat[r], blood[r], v[r]
+        if palette.even:  # fat and sheets: less mottled than mucosa
+            im = rgb(palette.mucosa) * (0.85 + 0.25 * m) * (1 - 0.1 * g + 0.2 * g * f)
+        else:
+            im = rgb(palette.mucosa) * (0.5 + 0.7 * m) * (1 - 0.3 * g + 0.6 * g * f)
+        im = im * (1 - fa) + rgb(palette.fat) * (0.8 + 0.2 * f) * fa
+        im = im * (1 - 0.6 * b) + rgb((0.35, 0.04, 0.04)) * 0.6 * b
+        if violet is not None:
+            patch = violet[r]
+            im = im * (1 - 0.7 * patch) + 0.7 * patch * rgb((0.60, 0.50, 0.66)) * (0.6 + 0.5 * m)
+        relief[r] = 0.5 * relief_noise[r] + 0.3 * fa + 0.4 * vv + 0.2 * m
+        im = im * (1 - 0.9 * vv) + rgb(palette.vessel) * 0.9 * vv
+        if cells is not None:
+            c = cells[r]
+            septa = palette.lobular * (1 - c) ** 6  # thin, pinkish-orange, with small vessels
+            im = im * (0.8 + 0.2 * c) * (1 - 0.5 * septa) + 0.5 * septa * rgb((0.85, 0.55, 0.35))
+            relief[r] += 0.8 * palette.lobular * c
+        img[:, r] = im
+
+    in_blocks(paint, size)
+    relief -= relief.min()
+    relief /= max(float(relief.max()), 1e-9)
+    del mottle, fine, relief_noise, fat, blood, violet, cells
+    return TissueMaps(cv.merge(list(byte(img))), roughness, byte(relief), byte(v))
+
+
+def rgb(colour: tuple[float, float, float]) -> np.ndarray:
+    """A colour as float32 (3, 1, 1): over (rows, columns) it broadcasts to a planar image."""
+    return np.array(colour, np.float32)[:, None, None]
 
 
 def save_maps(maps: TissueMaps, folder: Path, name: str) -> None:

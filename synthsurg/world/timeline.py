@@ -189,20 +189,25 @@ class World:
             self._soak_samples[key] = sample
         return sample
 
-    def state(self, frame: int, offset_frames: float = 0.0, blood: bool = True) -> FrameState:
+    def state(self, frame: int, offset_frames: float = 0.0, blood: bool = True, tools: bool = True) -> FrameState:
         """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur); blood=False
         leaves out the blood map and the swabs' stains (None), which only the images need, for a pass over the
-        geometry alone."""
+        geometry alone; tools=False leaves out the tools' vertices (tools_mm empty), for a pass over the tissue
+        alone (the tips that press it still dent it)."""
         t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
-        tools, contacts = [], []
+        tools_mm, contacts = [], []
 
         def surface_now(x, y):  # the tissue where it is now: tools ride over it, a swab and a thread lie on it
             return self.surface_z(x, y, t)
 
         for mesh, tp in zip(self.tool_meshes, self.passes):
-            v, tip = tool_vertices(mesh, tp, t, surface_now)
-            tools.append(v.astype(np.float32).astype(np.float64))
-            if tp.active(t) and tp.touch_mm > 0:  # a pass that does not touch keeps its clearance over the tissue
+            pressing = tp.active(t) and tp.touch_mm > 0  # a pass that does not touch keeps its clearance over the tissue
+            if tools:
+                v, tip = tool_vertices(mesh, tp, t, surface_now)
+                tools_mm.append(v.astype(np.float32).astype(np.float64))
+            elif pressing:
+                tip = tp.tip(t, surface_now)  # where tool_vertices puts it
+            if pressing:
                 depth = surface_now(tip[0], tip[1]) - tip[2]
                 if depth > 0:
                     contacts.append((float(tip[0]), float(tip[1]), float(depth)))
@@ -213,7 +218,7 @@ class World:
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
         coverage = self.blood.image(t) if blood and self.blood is not None else None
         soak = self.gauze_soak(t) if blood else None
-        return FrameState(frame, t, tissue, tuple(tools), left, right, light, tuple(contacts), coverage, soak)
+        return FrameState(frame, t, tissue, tuple(tools_mm), left, right, light, tuple(contacts), coverage, soak)
 
 
 def subframe_offsets(optics: OpticsSpec) -> tuple[float, ...]:

@@ -40,6 +40,10 @@ def test_recolour_turns_hue_and_scales_saturation():
     assert np.array_equal(recolour(red, 120.0, 1.0).albedo[0, 0], (0, 255, 0))  # red turned by 120 deg: green
     assert np.array_equal(recolour(red, 0.0, 0.5).albedo[0, 0], (255, 128, 128))  # half the saturation: V (1 - S)
     assert recolour(red, 120.0, 1.0).roughness is grey  # only the albedo changes
+    # hues wrap around 360 deg both ways: red turned back by 120 deg is blue, blue (240) on by 150 is yellow (30)
+    assert np.array_equal(recolour(red, -120.0, 1.0).albedo[0, 0], (0, 0, 255))
+    blue = TissueMaps(np.full((2, 2, 3), (0, 0, 255), np.uint8), grey, grey, grey)
+    assert np.array_equal(recolour(blue, 150.0, 1.0).albedo[0, 0], (255, 128, 0))
 
 
 def test_the_vessel_layer_is_what_the_albedo_was_painted_with():
@@ -181,3 +185,16 @@ def test_frequency_radius_is_each_bins_cycles_per_tile_and_shared_read_only():
     f = [0, 1, -2, -1]
     assert np.array_equal(frequency_radius(4), [[np.hypot(a, b) for b in f] for a in f])
     assert frequency_radius(4) is frequency_radius(4) and not frequency_radius(4).flags.writeable
+
+
+def test_noise_is_the_real_part_of_the_inverse_fft_of_its_spectrum_to_the_last_bit():
+    """The noise as its docstring defines it, written out plainly (np.exp of the phases, ifft2): the same bits
+    as periodic_noise's (cos and sin, in blocks of rows and columns)."""
+    size, slope, lowest = 64, 1.7, 3
+    r = np.random.default_rng(9).random((size, size))
+    f = np.fft.fftfreq(size) * size
+    k = np.hypot(*np.meshgrid(f, f, indexing="ij"))
+    amp = np.where(k < lowest, 0.0, 1 / np.maximum(k, 1) ** slope)
+    x = np.fft.ifft2(np.exp(2j * np.pi * r) * amp).real.astype(np.float32)
+    want = (x - x.min()) / (x.max() - x.min())
+    assert periodic_noise(np.random.default_rng(9), size, slope, lowest).tobytes() == want.tobytes()

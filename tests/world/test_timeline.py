@@ -77,6 +77,19 @@ def test_a_state_without_blood_is_the_same_geometry():
     assert np.array_equal(full.world_from_left, bare.world_from_left) and full.contacts == bare.contacts
 
 
+def test_a_state_without_tools_is_the_same_tissue_dented_by_the_same_tips():
+    """state(tools=False), for the cull: no tool vertices, but the tissue and the contacts of the swab's pass
+    pressing it (the laid swab above: the grasper's tip 0.05 mm into the tissue) as with them."""
+    swab = ToolPass(GAUZE, 0.0, 2.0, (-10.0, 0.0, 20.0), (10.0, 0.0, 20.0), (0.0, 0.0, 1.0), 0.05, 1.0)
+    world = plane_world(tool_meshes=(tool_mesh(GAUZE, 2.5),), passes=(swab,))
+    full, bare = world.state(25), world.state(25, tools=False)
+    assert len(full.tools_mm) == 1 and bare.tools_mm == ()
+    assert len(full.contacts) == 1 and bare.contacts == full.contacts
+    assert np.array_equal(bare.tissue_mm, full.tissue_mm)
+    undented = world.tissue_at(FULL_BREATH_S).astype(np.float32).astype(np.float64)
+    assert np.abs(bare.tissue_mm - undented).max() == pytest.approx(0.05, abs=1e-3)  # the dent is there
+
+
 def test_a_video_paints_its_drawn_vessel_density_into_every_texture_and_changes_nothing_else():
     """organs.vessel_density 1: each organ's albedo is the library's (hue and saturation kept); 2: more vessel
     paint, 0: less (darker and lighter on the whole), in the albedo alone; the same geometry and poses."""
