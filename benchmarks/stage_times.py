@@ -163,6 +163,10 @@ def main() -> None:
         print(f"  floor: render kernel + accel rebuild {1e3 * floor / frames:.1f} ms/frame, {100 * floor / wall:.0f} % "
               "of the wall time")
     names = list(rows)
+    setup_all = sum(rows[n][1].get("world build", 0.0) + rows[n][1].get("scene set-up", 0.0) for n in names)
+    wall_all = sum(rows[n][0] for n in names)
+    print(f"\nall presets, {args.videos} videos each: set-up {setup_all / (len(names) * args.videos):.2f} s a video, "
+          f"{100 * setup_all / wall_all:.0f} % of the wall time")
     print(f"\nms per frame ({args.videos} videos x {args.frames} frames per preset, the presets one after another in "
           "one process)")
     print(f"{'stage':20s}" + "".join(f"{n[:18]:>19s}" for n in names))

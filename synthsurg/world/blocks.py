@@ -29,7 +29,7 @@ def _pool(threads: int) -> ThreadPoolExecutor:
 def in_blocks(fn: Callable[[slice], None], n: int, block: int = BLOCK) -> None:
     """fn(s) for the consecutive slices s of `block` indices that cover range(n), on up to
     cv.getNumThreads() threads at once (here, on one); the first exception is raised once every block has
-    ended."""
+    ended. Not from inside fn: its blocks would wait for the threads that run it."""
     blocks = [slice(a, min(a + block, n)) for a in range(0, n, block)]
     threads = min(cv.getNumThreads(), len(blocks))
     if threads <= 1:

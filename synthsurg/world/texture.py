@@ -89,10 +89,11 @@ def byte(x: np.ndarray) -> np.ndarray:
     return out
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=4)
 def frequency_radius(size: int) -> np.ndarray:
     """(size, size) read-only: each FFT bin's frequency in cycles per tile, made once per size (a fifth of
-    periodic_noise's time)."""
+    periodic_noise's time). A video draws noise of up to three sizes (its texture, the vessel patches', its blood
+    map's): all of them stay cached."""
     f = np.fft.fftfreq(size) * size
     k = np.hypot(*np.meshgrid(f, f, indexing="ij"))
     k.setflags(write=False)
