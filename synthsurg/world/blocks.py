@@ -21,7 +21,7 @@ import cv2 as cv
 BLOCK = 64  # indices a block: a 1024 px texture's 64 rows, its temporaries 0.25 MB a plane
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=None)  # one per thread count the process is given (Ray sets it once)
 def _pool(threads: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(threads, thread_name_prefix="synthsurg-blocks")
 
@@ -31,8 +31,8 @@ def in_blocks(fn: Callable[[slice], None], n: int, block: int = BLOCK) -> None:
     cv.getNumThreads() threads at once (here, on one); the first exception is raised once every block has
     ended. Not from inside fn: its blocks would wait for the threads that run it."""
     blocks = [slice(a, min(a + block, n)) for a in range(0, n, block)]
-    threads = min(cv.getNumThreads(), len(blocks))
-    if threads <= 1:
+    threads = cv.getNumThreads()
+    if threads <= 1 or len(blocks) <= 1:
         for s in blocks:
             fn(s)
         return
