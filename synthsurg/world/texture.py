@@ -123,8 +123,12 @@ def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowe
     in_blocks(lambda c: np.fft.ifft(spectrum[:, c], axis=0, out=spectrum[:, c]), size)
     x = spectrum.real.astype(np.float32)
     del spectrum
-    lo = x.min()
-    x -= lo
+    return stretch(x)
+
+
+def stretch(x: np.ndarray) -> np.ndarray:
+    """x scaled in place to [0, 1] (x - min over max - min; 0 where x is constant)."""
+    x -= x.min()
     x /= max(float(x.max()), 1e-9)
     return x
 
@@ -227,10 +231,10 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     """The maps with the albedo's hue turned by hue_deg and its saturation scaled (domain randomisation)."""
     if hue_deg == 0 and saturation == 1:
         return maps
-    rgb = maps.albedo.astype(np.float32)
-    rgb /= 255
-    hsv = cv.cvtColor(rgb, cv.COLOR_RGB2HSV)  # H in degrees
-    del rgb
+    fractions = maps.albedo.astype(np.float32)
+    fractions /= 255
+    hsv = cv.cvtColor(fractions, cv.COLOR_RGB2HSV)  # H in degrees
+    del fractions
     h, s = hsv[..., 0], hsv[..., 1]
     h += hue_deg
     below, above = h < 0, h >= 360  # h % 360 of numpy (the same bits), in a fraction of its time
@@ -270,30 +274,25 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
     layer = maps.vessels.astype(np.float32) / 255
     colour = rgb(colour)
     img = np.empty((3, size, size), np.float32)  # planar, as tissue_maps paints it
-    if density > 1:
+    if density > 1:  # painted over patches
         copy = np.ascontiguousarray(  # np.roll keeps rot90's transposed layout: slow to combine with row-major arrays
             np.roll(np.rot90(layer, int(rng.integers(1, 4))), tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1)))
-        paint = 0.9 * copy * vessel_patches(rng, size, density - 1)
+        weight = 0.9 * copy * vessel_patches(rng, size, density - 1)
         del copy
+    else:  # the layer's paint kept outside patches
+        weight = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))
 
-        def repaint(r: slice) -> None:
-            im = img[:, r]
-            im[:] = maps.albedo[r].transpose(2, 0, 1)
-            im /= 255
-            im *= 1 - paint[r]
-            im += colour * paint[r]
-    else:
-        kept = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))
-
-        def repaint(r: slice) -> None:
-            im, lay = img[:, r], layer[r]
-            im[:] = maps.albedo[r].transpose(2, 0, 1)
-            im /= 255
+    def repaint(r: slice) -> None:
+        im = img[:, r]
+        im[:] = maps.albedo[r].transpose(2, 0, 1)
+        im /= 255
+        if density < 1:  # the rest, under the layer's paint
+            lay = layer[r]
             im -= 0.9 * lay * colour
             im /= 1 - 0.9 * lay
-            np.maximum(im, 0, out=im)  # the rest
-            im *= 1 - kept[r]
-            im += colour * kept[r]
+            np.maximum(im, 0, out=im)
+        im *= 1 - weight[r]
+        im += colour * weight[r]
 
     in_blocks(repaint, size)  # texel by texel, on the process's cores
     return replace(maps, albedo=cv.merge(list(byte(img))))
@@ -339,8 +338,7 @@ def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> Tissue
         img[:, r] = im
 
     in_blocks(paint, size)
-    relief -= relief.min()
-    relief /= max(float(relief.max()), 1e-9)
+    stretch(relief)
     del mottle, fine, relief_noise, fat, blood, violet, cells
     return TissueMaps(cv.merge(list(byte(img))), roughness, byte(relief), byte(v))
 
