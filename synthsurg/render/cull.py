@@ -39,16 +39,23 @@ def vertices_in_view(points_mm: np.ndarray, world_from_camera: np.ndarray, view:
 
 def faces_in_view(world: World, views: tuple[IdealView, IdealView], margin: float = MARGIN) -> np.ndarray:
     """(n_faces,) bool over world.tissue.faces: the face has a vertex in either view (grown by margin) at
-    some frame or motion-blur sub-frame of the video."""
+    some frame or motion-blur sub-frame of the video. Each frame moves and projects only the vertices no frame
+    before it has shown (the same positions as World.state's)."""
     seen = np.zeros(len(world.tissue.vertices_mm), bool)
     w, h = world.rig.width_px, world.rig.height_px
+    still = world.tissue_at(0.0).astype(np.float32).astype(np.float64) if world.deform.rigid else None
     for f in range(world.n_frames):
         for offset in dict.fromkeys((0.0, *subframe_offsets(world.spec.optics))):  # sharp frames and sub-frames
-            state = world.state(f, offset, blood=False, tools=False)
-            rest = ~seen  # only the vertices not yet seen need projecting
-            x = state.tissue_mm[rest]
+            rest = np.flatnonzero(~seen)
+            if not len(rest):
+                break
+            if still is None:
+                t = world.time_s(f, offset)
+                x = world.tissue_at(t, world.contacts(t), rest).astype(np.float32).astype(np.float64)
+            else:  # the tissue does not move (nor does a tool dent it)
+                x = still[rest]
             now = np.zeros(len(x), bool)
-            for pose, view in ((state.world_from_left, views[0]), (state.world_from_right, views[1])):
+            for pose, view in zip(world.eyes(f, offset), views):
                 now |= vertices_in_view(x, pose, view, w, h, margin)
-            seen[np.flatnonzero(rest)[now]] = True
+            seen[rest[now]] = True
     return seen[world.tissue.faces].any(axis=1)

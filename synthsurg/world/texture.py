@@ -79,14 +79,15 @@ def byte(x: np.ndarray) -> np.ndarray:
     """Fractions in [0, 1] as rounded uint8 code values (clipped), in blocks on the process's cores."""
     out = np.empty(x.shape, np.uint8)
     flat, out_flat = x.reshape(-1), out.reshape(-1)
-
-    def code(r: slice) -> None:
-        y = flat[r] * 255
-        y += 0.5
-        out_flat[r] = np.clip(y, 0, 255, out=y)  # the cast truncates, as astype does
-
-    in_blocks(code, len(flat), 1 << 16)
+    in_blocks(lambda r: _code(flat[r], out_flat[r]), len(flat), 1 << 16)
     return out
+
+
+def _code(x: np.ndarray, out: np.ndarray) -> None:
+    """out (uint8) = byte(x), on this thread."""
+    y = x * 255
+    y += 0.5
+    out[...] = np.clip(y, 0, 255, out=y)  # the cast truncates, as astype does
 
 
 @functools.lru_cache(maxsize=4)
@@ -229,9 +230,12 @@ def gauze_albedo(look: tuple = GAUZE_DRY, size: int = 256, period_px: int = 8) -
 
 def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     """The maps with the albedo's hue turned by hue_deg and its saturation scaled (domain randomisation)."""
-    if hue_deg == 0 and saturation == 1:
-        return maps
-    fractions = maps.albedo.astype(np.float32)
+    return with_vessels(maps, (0.0, 0.0, 0.0), 1.0, None, hue_deg, saturation)
+
+
+def _turned(rgb8: np.ndarray, hue_deg: float, saturation: float) -> np.ndarray:
+    """(rows, W, 3) sRGB uint8 with the hue turned by hue_deg and the saturation scaled, on this thread."""
+    fractions = rgb8.astype(np.float32, order="C")
     fractions /= 255
     hsv = cv.cvtColor(fractions, cv.COLOR_RGB2HSV)  # H in degrees
     del fractions
@@ -242,60 +246,82 @@ def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     np.subtract(h, 360, out=h, where=above)
     s *= saturation
     np.clip(s, 0, 1, out=s)
-    return replace(maps, albedo=byte(cv.cvtColor(hsv, cv.COLOR_HSV2RGB)))
+    out = np.empty(hsv.shape, np.uint8)
+    _code(cv.cvtColor(hsv, cv.COLOR_HSV2RGB), out)
+    return out
 
 
 def vessel_patches(rng: np.random.Generator, size: int, share: float) -> np.ndarray:
     """(size, size) weights in [0, 1] that tile: soft-edged patches, a few per tile, covering about `share`
-    of it (the noise's share quantile is their edge's middle). Drawn at an eighth of the size where that
-    divides it and the size is at least 64, and enlarged across the wrap-around so the patches tile too."""
+    of it (the noise's share quantile is their edge's middle)."""
+    return _patches(*_patch_noise(rng, size, share))
+
+
+def _patch_noise(rng: np.random.Generator, size: int, share: float) -> tuple[np.ndarray, float]:
+    """vessel_patches' noise and its share quantile. Drawn at an eighth of the size where that divides it and
+    the size is at least 64, and enlarged across the wrap-around so the patches tile too."""
     step = 8 if size % 8 == 0 and size >= 64 else 1
     noise = periodic_noise(rng, size // step, 2.0, 2)
     if step > 1:
         big = cv.resize(np.pad(noise, 1, mode="wrap"), (size + 2 * step,) * 2, interpolation=cv.INTER_LINEAR)
         noise = big[step:step + size, step:step + size]
-    return np.clip((float(np.quantile(noise, share)) - noise) * 20 + 0.5, 0, 1)
+    return noise, float(np.quantile(noise, share))
+
+
+def _patches(noise: np.ndarray, edge: float) -> np.ndarray:
+    """The patches' weights over (part of) their noise: 1 well under the edge value, 0 well over it."""
+    return np.clip((edge - noise) * 20 + 0.5, 0, 1)
 
 
 def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: float,
-                 rng: np.random.Generator) -> TissueMaps:
+                 rng: np.random.Generator | None, hue_deg: float = 0.0, saturation: float = 1.0) -> TissueMaps:
     """The maps with about `density` times their vessels per area (domain randomisation; density in [0, 2]),
-    in soft patches, so the density also varies within an organ. Only the albedo changes (the vessels' relief
-    stays); it still tiles. density 1: the maps themselves.
+    in soft patches, so the density also varies within an organ; then recoloured by hue_deg and saturation
+    (recolour). Only the albedo changes (the vessels' relief stays); it still tiles. density 1, hue_deg 0 and
+    saturation 1: the maps themselves.
     - Above 1: a copy of their vessel layer, turned by a multiple of 90 degrees and shifted, painted in the
       vessel colour over patches covering density - 1 of the tile.
     - Below 1: the layer's paint taken off over patches covering 1 - density of it. The albedo was painted
       as rest x (1 - 0.9 layer) + 0.9 layer x colour, so the rest is recovered (to about 5 byte levels where
       the layer is near 1; fat's septa, drawn over its vessels, are not undone). Outside the patches the
-      albedo is what it was: the rest is not clipped above 1 (where the painted byte was clipped at 255)."""
-    if density == 1:
+      albedo is what it was: the rest is not clipped above 1 (where the painted byte was clipped at 255).
+    The vessels are painted and coded to bytes, and the bytes recoloured, block by block of rows (in_blocks):
+    the same bytes as the whole albedo painted, then recoloured."""
+    turn = hue_deg != 0 or saturation != 1
+    if density == 1 and not turn:
         return maps
-    size = maps.vessels.shape[0]
-    layer = maps.vessels.astype(np.float32) / 255
+    size = maps.albedo.shape[0]
     colour = rgb(colour)
-    img = np.empty((3, size, size), np.float32)  # planar, as tissue_maps paints it
-    if density > 1:  # painted over patches
-        copy = np.ascontiguousarray(  # np.roll keeps rot90's transposed layout: slow to combine with row-major arrays
-            np.roll(np.rot90(layer, int(rng.integers(1, 4))), tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1)))
-        weight = 0.9 * copy * vessel_patches(rng, size, density - 1)
-        del copy
-    else:  # the layer's paint kept outside patches
-        weight = 0.9 * layer * (1 - vessel_patches(rng, size, 1 - density))
+    if density > 1:  # painted over patches; np.roll keeps rot90's transposed layout, slow to combine row-wise
+        copy = np.ascontiguousarray(np.roll(np.rot90(maps.vessels, int(rng.integers(1, 4))),
+                                            tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1)))
+    if density != 1:
+        noise, edge = _patch_noise(rng, size, abs(density - 1))
+    out = np.empty_like(maps.albedo)
 
     def repaint(r: slice) -> None:
-        im = img[:, r]
-        im[:] = maps.albedo[r].transpose(2, 0, 1)
-        im /= 255
-        if density < 1:  # the rest, under the layer's paint
-            lay = layer[r]
-            im -= 0.9 * lay * colour
-            im /= 1 - 0.9 * lay
-            np.maximum(im, 0, out=im)
-        im *= 1 - weight[r]
-        im += colour * weight[r]
+        rgb8 = maps.albedo[r]
+        if density != 1:
+            im = rgb8.transpose(2, 0, 1).astype(np.float32)  # planar, as tissue_maps paints it
+            im /= 255
+            patches = _patches(noise[r], edge)
+            if density > 1:
+                weight = 0.9 * (copy[r].astype(np.float32) / 255) * patches
+            else:  # the layer's paint kept outside patches, and taken off inside them
+                lay = maps.vessels[r].astype(np.float32) / 255
+                weight = 0.9 * lay * (1 - patches)
+                im -= 0.9 * lay * colour  # the rest, under the layer's paint
+                im /= 1 - 0.9 * lay
+                np.maximum(im, 0, out=im)
+            im *= 1 - weight
+            im += colour * weight
+            rgb8 = np.empty(im.shape, np.uint8)
+            _code(im, rgb8)
+            rgb8 = rgb8.transpose(1, 2, 0)
+        out[r] = _turned(rgb8, hue_deg, saturation) if turn else rgb8
 
-    in_blocks(repaint, size)  # texel by texel, on the process's cores
-    return replace(maps, albedo=cv.merge(list(byte(img))))
+    in_blocks(repaint, size)
+    return replace(maps, albedo=out)
 
 
 def tissue_maps(rng: np.random.Generator, size: int, palette: Palette) -> TissueMaps:

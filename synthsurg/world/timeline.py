@@ -19,8 +19,7 @@ from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
 from synthsurg.world.organs import grid_height_mm, grid_nearest
-from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, recolour, tissue_maps, \
-    with_vessels
+from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, tissue_maps, with_vessels
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.soak import SOAK_STEP_S, sample_steps, soak_sample, stain
 from synthsurg.world.tools import GAUZE, GAUZE_GRID, SUTURE, ToolMesh, ToolPass, hang_mm, sample_passes, \
@@ -59,6 +58,7 @@ class World:
     # the swabs' soak samples met so far, by (tool, step), and a finished pass's stain, by (tool, "end"): a cache
     # (each is a pure function of its time)
     _soak_samples: dict = dataclasses.field(default_factory=dict, init=False, repr=False)
+    _contacts: dict = dataclasses.field(default_factory=dict, init=False, repr=False)  # by time: contacts()' cache
 
     @property
     def n_frames(self) -> int:
@@ -75,8 +75,8 @@ class World:
         """The indices of the tools that are gauze swabs, in tool order (their blocks of the stain map)."""
         return [i for i, m in enumerate(self.tool_meshes) if m.kind == GAUZE]
 
-    def time_s(self, frame: int) -> float:
-        return frame / self.spec.video.fps_hz
+    def time_s(self, frame: int, offset_frames: float = 0.0) -> float:
+        return frame / self.spec.video.fps_hz + offset_frames / self.spec.video.fps_hz
 
     def surface_z(self, x, y, t_s: float | None = None):
         """Height of the topmost tissue at (x, y), a float or an array for arrays of points: at rest (bilinear
@@ -140,15 +140,46 @@ class World:
         m[:3, :3] = u @ vt
         return m
 
-    def tissue_at(self, t_s: float, contacts=()) -> np.ndarray:
-        """Every part deformed; each organ slides over the bed by its own breathing slide on top of the bed's."""
+    def tissue_at(self, t_s: float, contacts=(), vertices: np.ndarray | None = None) -> np.ndarray:
+        """Every part deformed; each organ slides over the bed by its own breathing slide on top of the bed's.
+        vertices: only the vertices of these ascending indices, in their order (the same values: the motion is
+        a function of each vertex alone)."""
         rest, parts = self.tissue.vertices_mm, self.tissue.parts
         if len(parts) == 1:
-            return deform(rest, t_s, self.deform, contacts)
-        out = np.empty_like(rest)
+            return deform(rest if vertices is None else rest[vertices], t_s, self.deform, contacts)
+        if vertices is None:
+            out = np.empty_like(rest)
+            for part in parts:
+                out[part.vertices] = deform(rest[part.vertices], t_s, self._part_deform(part), contacts)
+            return out
+        out = np.empty((len(vertices), 3))
         for part in parts:
-            out[part.vertices] = deform(rest[part.vertices], t_s, self._part_deform(part), contacts)
+            lo, hi = np.searchsorted(vertices, (part.vertices.start, part.vertices.stop))
+            if hi > lo:
+                out[lo:hi] = deform(rest[vertices[lo:hi]], t_s, self._part_deform(part), contacts)
         return out
+
+    def contacts(self, t_s: float) -> tuple[tuple[float, float, float], ...]:
+        """The tool tips pressing the tissue at t_s: (x_mm, y_mm, depth_mm) (FrameState.contacts), cached by time
+        (the cull's pass over the frames meets every time the frames meet again)."""
+        if t_s not in self._contacts:
+            def surface_now(x, y):  # the tissue where it is now, before any dent
+                return self.surface_z(x, y, t_s)
+
+            found = []
+            for tp in self.passes:
+                if tp.active(t_s) and tp.touch_mm > 0:  # a pass that does not touch keeps its clearance over it
+                    tip = tp.tip(t_s, surface_now)  # where tool_vertices puts it
+                    depth = surface_now(tip[0], tip[1]) - tip[2]
+                    if depth > 0:
+                        found.append((float(tip[0]), float(tip[1]), float(depth)))
+            self._contacts[t_s] = tuple(found)
+        return self._contacts[t_s]
+
+    def eyes(self, frame: int, offset_frames: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """World-from-left and world-from-right at frame + offset_frames."""
+        left = self.pose_at(frame, offset_frames)
+        return left, left @ np.linalg.inv(self.rig.right_from_left())
 
     def gauze_soak(self, t_s: float) -> np.ndarray | None:
         """(SOAK_TEXELS, n SOAK_TEXELS) float32: the stain of each of the video's n swabs at t_s (world.soak),
@@ -194,26 +225,18 @@ class World:
         leaves out the blood map and the swabs' stains (None), which only the images need, for a pass over the
         geometry alone; tools=False leaves out the tools' vertices (tools_mm empty), for a pass over the tissue
         alone (the tips that press it still dent it)."""
-        t = self.time_s(frame) + offset_frames / self.spec.video.fps_hz
-        tools_mm, contacts = [], []
+        t = self.time_s(frame, offset_frames)
+        tools_mm = []
 
         def surface_now(x, y):  # the tissue where it is now: tools ride over it, a swab and a thread lie on it
             return self.surface_z(x, y, t)
 
-        for mesh, tp in zip(self.tool_meshes, self.passes):
-            pressing = tp.active(t) and tp.touch_mm > 0  # a pass that does not touch keeps its clearance over the tissue
-            if tools:
-                v, tip = tool_vertices(mesh, tp, t, surface_now)
-                tools_mm.append(v.astype(np.float32).astype(np.float64))
-            elif pressing:
-                tip = tp.tip(t, surface_now)  # where tool_vertices puts it
-            if pressing:
-                depth = surface_now(tip[0], tip[1]) - tip[2]
-                if depth > 0:
-                    contacts.append((float(tip[0]), float(tip[1]), float(depth)))
+        if tools:
+            for mesh, tp in zip(self.tool_meshes, self.passes):
+                tools_mm.append(tool_vertices(mesh, tp, t, surface_now)[0].astype(np.float32).astype(np.float64))
+        contacts = self.contacts(t)
         tissue = self.tissue_at(t, contacts).astype(np.float32).astype(np.float64)
-        left = self.pose_at(frame, offset_frames)
-        right = left @ np.linalg.inv(self.rig.right_from_left())
+        left, right = self.eyes(frame, offset_frames)
         light = left.copy()
         light[:3, 3] = (left[:3, 3] + right[:3, 3]) / 2
         coverage = self.blood.image(t) if blood and self.blood is not None else None
@@ -247,7 +270,7 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
 
     def appearance(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's) as this video draws it
         maps, palette = (bed, bed_palette) if name is None else (load_maps(name), name)
-        return recolour(with_vessels(maps, PALETTES[palette].vessel, density, vessels), hue, saturation)
+        return with_vessels(maps, PALETTES[palette].vessel, density, vessels, hue, saturation)
 
     looks = {name: appearance(name) for name in dict.fromkeys(p.texture for p in tissue.parts)}  # parts share one
     maps = tuple(looks[p.texture] for p in tissue.parts)

@@ -36,6 +36,31 @@ def wide_world():
     return world, views
 
 
+def every_vertex_projected(world, views) -> np.ndarray:
+    """faces_in_view's answer the long way: every vertex of every frame's whole state projected."""
+    seen = np.zeros(len(world.tissue.vertices_mm), bool)
+    w, h = world.rig.width_px, world.rig.height_px
+    for f in range(world.n_frames):
+        state = world.state(f, blood=False)
+        for pose, view in ((state.world_from_left, views[0]), (state.world_from_right, views[1])):
+            seen |= vertices_in_view(state.tissue_mm, pose, view, w, h)
+    return seen[world.tissue.faces].any(axis=1)
+
+
+def test_the_cull_keeps_the_faces_every_frames_whole_tissue_shows(wide_world):
+    """Moving and projecting only the vertices not yet seen keeps the same faces as projecting all of them in
+    every frame: for tissue that breathes under a tool, and for still tissue (rigid, whose frames share one)."""
+    world, views = wide_world
+    assert any(world.contacts(world.time_s(f)) for f in range(world.n_frames))  # a tip dents it somewhere
+    assert np.array_equal(faces_in_view(world, views), every_vertex_projected(world, views))
+    still = build_world(tiny_spec(tissue={"grid": 96, "texture_px": 256, "size_mm": 300.0}, motion={"rigid": True}), 3, 1)
+    rig = still.rig
+    still_views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
+                        ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
+    shown = faces_in_view(still, still_views)
+    assert 0.02 < shown.mean() < 0.8 and np.array_equal(shown, every_vertex_projected(still, still_views))
+
+
 def test_culled_and_whole_scenes_show_the_same(wide_world):
     """Every pixel's ray of both views, in several frames: the same surface, triangle (of the whole
     tissue mesh) and distance with the never-seen faces left out as with every face built."""

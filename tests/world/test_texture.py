@@ -46,6 +46,20 @@ def test_recolour_turns_hue_and_scales_saturation():
     assert np.array_equal(recolour(blue, 150.0, 1.0).albedo[0, 0], (255, 128, 0))
 
 
+def test_vessels_and_recolouring_in_one_pass_are_the_two_in_turn():
+    """with_vessels(..., hue_deg, saturation), the blocks painting and recolouring in one pass, gives the bytes of
+    with_vessels then recolour over the whole albedo, for more vessels, fewer and the same number."""
+    from synthsurg.world.texture import recolour, with_vessels
+
+    liver = load_maps("liver")
+    colour = PALETTES["liver"].vessel
+    for density in (0.6, 1.0, 1.4):
+        fused = with_vessels(liver, colour, density, np.random.default_rng(2), -25.0, 1.2)
+        apart = recolour(with_vessels(liver, colour, density, np.random.default_rng(2)), -25.0, 1.2)
+        assert fused.albedo.tobytes() == apart.albedo.tobytes() and fused.roughness is liver.roughness
+    assert not np.array_equal(fused.albedo, liver.albedo)
+
+
 def test_the_vessel_layer_is_what_the_albedo_was_painted_with():
     """Two palettes alike but for a white and a black vessel colour draw the same texture but for the vessels'
     paint: their albedos differ by 0.9 x the layer in every channel (to the rounding of three byte values)."""

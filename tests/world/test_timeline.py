@@ -90,6 +90,32 @@ def test_a_state_without_tools_is_the_same_tissue_dented_by_the_same_tips():
     assert np.abs(bare.tissue_mm - undented).max() == pytest.approx(0.05, abs=1e-3)  # the dent is there
 
 
+def test_the_tissue_of_some_vertices_is_those_rows_of_the_whole_tissue():
+    """tissue_at(vertices=...) (the cull's pass over the vertices no frame has shown yet): the very values of
+    those rows of the whole tissue, across two parts that slide apart and under a tip denting the tissue."""
+    n = GRID * GRID
+    parts = (Part("bed", None, 0, 200, 0, 0), Part("solid", "liver", 200, n - 200, 0, 0, (2.0, 0.0)))
+    world = plane_world(parts=parts)
+    dent = ((5.0, 0.0, 1.5),)
+    some = np.array([0, 3, 199, 200, 201, 350, n - 1])
+    whole = world.tissue_at(FULL_BREATH_S, dent)
+    assert np.array_equal(world.tissue_at(FULL_BREATH_S, dent, some), whole[some])
+    assert whole[300, 0] - world.tissue.vertices_mm[300, 0] == pytest.approx(3.0)  # the organ's 1 + 2 mm slide
+    one = plane_world()  # a single part: the bed's own motion
+    assert np.array_equal(one.tissue_at(FULL_BREATH_S, dent, some), one.tissue_at(FULL_BREATH_S, dent)[some])
+
+
+def test_the_contacts_are_the_states_and_made_once_per_time():
+    """contacts(t): what state() dents the tissue with (the grasper's tip 0.05 mm into it, as above), made once
+    per time and kept (the cull's pass and the frames meet the same times)."""
+    swab = ToolPass(GAUZE, 0.0, 2.0, (-10.0, 0.0, 20.0), (10.0, 0.0, 20.0), (0.0, 0.0, 1.0), 0.05, 1.0)
+    world = plane_world(tool_meshes=(tool_mesh(GAUZE, 2.5),), passes=(swab,))
+    first = world.contacts(world.time_s(25))
+    assert len(first) == 1 and first[0][2] == pytest.approx(0.05, abs=1e-3)
+    assert world.contacts(world.time_s(25)) is first and world.state(25).contacts == first
+    assert world.contacts(world.time_s(0)) == ()  # the pass has not reached the tissue yet
+
+
 def test_a_video_paints_its_drawn_vessel_density_into_every_texture_and_changes_nothing_else():
     """organs.vessel_density 1: each organ's albedo is the library's (hue and saturation kept); 2: more vessel
     paint, 0: less (darker and lighter on the whole), in the albedo alone; the same geometry and poses."""
