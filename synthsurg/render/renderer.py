@@ -86,6 +86,10 @@ class MitsubaRenderer:
         self.width_px, self.height_px = world.rig.width_px, world.rig.height_px
         tissue = world.tissue
         shown = faces_in_view(world, views) if cull else np.ones(len(tissue.faces), bool)
+        # the shapes are made where they are in frame 0, where a video starts: its first update moves nothing, so
+        # it rebuilds no acceleration structure
+        start = world.state(0, blood=False)
+        self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
         # per part built: (its index, the whole mesh's vertices and faces it holds); a part never in view is left out
         self._parts: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._meshes = {}
@@ -96,7 +100,7 @@ class MitsubaRenderer:
                 continue
             vertices = np.unique(tissue.faces[faces])
             self._parts.append((i, vertices, faces))
-            self._meshes[part_key(i)] = self._mesh(part_key(i), tissue.vertices_mm[vertices],
+            self._meshes[part_key(i)] = self._mesh(part_key(i), start.tissue_mm[vertices],
                                                    np.searchsorted(vertices, tissue.faces[faces]), tissue.uv[vertices])
         swabs = world.swabs
         for i, tm in enumerate(world.tool_meshes):
@@ -105,7 +109,7 @@ class MitsubaRenderer:
             else:  # its part's texel in PART_RGB, or its own texture's coordinates
                 uv = np.column_stack([(tm.part + 0.5) / len(PART_RGB), np.full(len(tm.part), 0.5)]) if tm.uv is None \
                     else tm.uv
-            self._meshes[tool_key(i)] = self._mesh(tool_key(i), tm.vertices_mm, tm.faces, uv)
+            self._meshes[tool_key(i)] = self._mesh(tool_key(i), start.tools_mm[i], tm.faces, uv)
         light = world.spec.light
         scene = {"type": "scene", "integrator": FRAME_INTEGRATOR,
                  "light": {"type": "spot", "intensity": {"type": "rgb", "value": light.intensity},
@@ -162,7 +166,6 @@ class MitsubaRenderer:
         self.aov = mi.load_dict({"type": "aov", "aovs": "pos:position,shape:shape_index"})
         self._blood_last = np.zeros((0, 0))  # the blood map last uploaded
         self._soak = np.zeros((0, 0))  # and the stain map
-        self._uploaded: dict[str, np.ndarray] = {}  # each shape's vertices last uploaded
 
     def _look(self, i: int, planar: bool = False) -> tuple:
         """Part i's material key (kind, id of its maps, map, under): its kind and textures; whether its uv is the
@@ -292,7 +295,8 @@ class MitsubaRenderer:
                        has_vertex_texcoords=uv is not None)
         self._normals[name] = VertexNormals(mi, faces, len(vertices))
         p = mi.traverse(mesh)
-        positions = self._positions(vertices)
+        self._uploaded[name] = np.ascontiguousarray(vertices, np.float32)
+        positions = self._positions(self._uploaded[name])
         p["vertex_positions"] = positions
         p["vertex_normals"] = self._normals[name](positions)
         p["faces"] = mi.UInt32(np.asarray(faces, np.uint32).ravel())

@@ -8,18 +8,21 @@ ground truth is computed on exactly the rendered surface.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from synthsurg.rng import child_rng, uniform
 from synthsurg.spec import OpticsSpec, SceneSpec
+from synthsurg.world.blocks import side_by_side
 from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
 from synthsurg.world.organs import grid_height_mm, grid_nearest
-from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, tissue_maps, with_vessels
+from synthsurg.world.texture import PALETTES, TissueMaps, VesselDraw, draw_vessels, load_maps, paint_vessels, \
+    periodic_noise, tissue_maps
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.soak import SOAK_STEP_S, sample_steps, soak_sample, stain
 from synthsurg.world.tools import GAUZE, GAUZE_GRID, SUTURE, ToolMesh, ToolPass, hang_mm, sample_passes, \
@@ -262,17 +265,25 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
     procedural = t.texture == "procedural"
     bed_palette = t.palette if procedural else t.texture  # the library's textures are named after their palettes
-    bed = tissue_maps(rng("texture"), t.texture_px, PALETTES[bed_palette]) if procedural else load_maps(t.texture)
     look = rng("appearance")  # domain randomisation, the same for every part of the video
     o = spec.organs
     hue, saturation, gloss, density = (uniform(look, r) for r in (o.hue_deg, o.saturation, o.gloss, o.vessel_density))
-    vessels = rng("vessels")
 
-    def appearance(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's) as this video draws it
-        maps, palette = (bed, bed_palette) if name is None else (load_maps(name), name)
-        return with_vessels(maps, PALETTES[palette].vessel, density, vessels, hue, saturation)
+    def maps_of(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's), as the library or drawn
+        if name is None and procedural:
+            return tissue_maps(rng("texture"), t.texture_px, PALETTES[bed_palette])
+        return load_maps(t.texture if name is None else name)
 
-    looks = {name: appearance(name) for name in dict.fromkeys(p.texture for p in tissue.parts)}  # parts share one
+    names = list(dict.fromkeys(p.texture for p in tissue.parts))  # the parts of one texture share its look
+    vessels = rng("vessels")  # its draws for each texture in turn; then the looks are painted side by side
+    drawn = [draw_vessels(vessels, t.texture_px if name is None and procedural else maps_of(name).albedo.shape[0],
+                          density) for name in names]
+
+    def appearance(name: str | None, drawn: VesselDraw | None) -> TissueMaps:  # a texture as this video draws it
+        return paint_vessels(maps_of(name), PALETTES[bed_palette if name is None else name].vessel, density, drawn,
+                             hue, saturation)
+
+    looks = dict(zip(names, side_by_side([functools.partial(appearance, *a) for a in zip(names, drawn)])))
     maps = tuple(looks[p.texture] for p in tissue.parts)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz
     world = World(spec, rig, tissue, maps, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),

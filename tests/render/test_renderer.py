@@ -9,7 +9,7 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.render.renderer import BOTH, MitsubaRenderer
+from synthsurg.render.renderer import BOTH, MitsubaRenderer, part_key, tool_key
 from synthsurg.spec import TruthSpec
 from synthsurg.format.rectify import stereo_rectify
 from synthsurg.truth.keypoints import MaterialPoint, positions, to_rectified
@@ -88,6 +88,21 @@ def test_only_changed_shapes_are_uploaded(organ_scene):
     assert all(renderer._uploaded[k] is v for k, v in before.items())  # nothing moved: nothing uploaded
     renderer.update(world.state(4))
     assert all(renderer._uploaded[k] is not before[k] for k in before if k.startswith(("tissue", "organ")))
+
+
+def test_a_new_renderer_is_at_frame_0_so_its_first_update_uploads_nothing():
+    """The shapes are made where frame 0 has them (the tissue moved and dented, the tools where their passes put
+    them), so a video's first update moves nothing and rebuilds no acceleration structure."""
+    world, views, rect, renderer = setup(tiny_spec(tools={"passes_per_min": [6.0, 6.0]}, organs=ORGANS))
+    state = world.state(0)
+    assert not np.array_equal(state.tissue_mm, world.tissue.vertices_mm) and len(state.tools_mm) > 0
+    for i, vertices, _ in renderer._parts:
+        assert np.array_equal(renderer._uploaded[part_key(i)], state.tissue_mm[vertices].astype(np.float32))
+    for i, v in enumerate(state.tools_mm):
+        assert np.array_equal(renderer._uploaded[tool_key(i)], v.astype(np.float32))
+    before = dict(renderer._uploaded)
+    renderer.update(state)
+    assert renderer._uploaded.keys() == before.keys() and all(renderer._uploaded[k] is v for k, v in before.items())
 
 
 def test_no_rays_give_no_hits(organ_scene):

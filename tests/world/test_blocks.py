@@ -1,4 +1,5 @@
-"""Work in blocks on the process's cores: every index once, the same bytes whatever the thread count."""
+"""Work in blocks and calls side by side on the process's cores: every index once, the results in order, the
+same bytes whatever the thread count."""
 
 import threading
 
@@ -6,8 +7,10 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.world.blocks import in_blocks
+from synthsurg.world.blocks import in_blocks, side_by_side
 from synthsurg.world.texture import PALETTES, load_maps, periodic_noise, recolour, tissue_maps, with_vessels
+from synthsurg.world.timeline import build_world
+from tests.conftest import tiny_spec
 
 
 @pytest.fixture
@@ -51,14 +54,46 @@ def test_a_failing_block_raises_after_every_block_has_ended(threads):
     assert done == [2]
 
 
+def test_calls_side_by_side_run_at_once_and_give_their_results_in_order(threads):
+    """Two calls that each wait for the other finish only if they run at once; each may use in_blocks; a failing
+    call raises once the others have ended; on one thread they run one after another, here."""
+    threads(2)
+    together = threading.Barrier(2, timeout=10)
+    done = []
+
+    def call(k: int) -> int:
+        together.wait()
+        rows = np.zeros(8, int)
+        in_blocks(lambda s: rows.__setitem__(s, k), 8, block=2)
+        return int(rows.sum())
+
+    assert side_by_side([lambda: call(1), lambda: call(2)]) == [8, 16]
+
+    def fail() -> None:
+        raise ValueError("call 0")
+
+    def slow() -> None:
+        threading.Event().wait(0.2)
+        done.append("slow")
+
+    with pytest.raises(ValueError, match="call 0"):
+        side_by_side([fail, slow])
+    assert done == ["slow"]
+    threads(1)
+    here = threading.current_thread()
+    assert side_by_side([lambda: (1, threading.current_thread()), lambda: (2, threading.current_thread())]) == \
+        [(1, here), (2, here)]
+
+
 def test_textures_are_the_same_bytes_on_one_thread_and_on_several(threads):
     rng = np.random.default_rng
     liver = load_maps("liver")
 
     def draw():
         maps = tissue_maps(rng(4), 128, PALETTES["fat"])  # lobules, patches: every layer of the maps
-        return (periodic_noise(rng(2), 256, 1.6, 2), maps.albedo, maps.roughness, maps.bump, maps.vessels,
-                with_vessels(liver, PALETTES["liver"].vessel, 1.4, rng(1)).albedo,
+        world = build_world(tiny_spec(organs={"solid": 1, "bowel": 1, "fat": 1}, tissue={"texture_px": 128}), 3, 0)
+        return (*(m.albedo for m in world.maps), periodic_noise(rng(2), 256, 1.6, 2), maps.albedo, maps.roughness,
+                maps.bump, maps.vessels, with_vessels(liver, PALETTES["liver"].vessel, 1.4, rng(1)).albedo,
                 with_vessels(liver, PALETTES["liver"].vessel, 0.6, rng(1)).albedo, recolour(liver, -9.0, 1.1).albedo)
 
     threads(1)
