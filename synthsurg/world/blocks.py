@@ -47,10 +47,18 @@ def side_by_side(calls: list[Callable[[], T]]) -> list[T]:
     """Each call's result, in order, the calls run on up to cv.getNumThreads() threads at once (here, one after
     another on one); the first exception is raised once every call has ended. For calls that share no state
     (a video's textures, each painted from its own draws): each may use in_blocks, whose threads are others,
-    but not side_by_side."""
+    but neither side_by_side nor in_background."""
     threads = cv.getNumThreads()
     if threads <= 1 or len(calls) <= 1:
         return [call() for call in calls]
     futures = [_pool(threads, "calls").submit(call) for call in calls]
     wait(futures)
     return [future.result() for future in futures]
+
+
+def in_background(call: Callable[[], T]) -> Callable[[], T]:
+    """call started on another thread while this one goes on (on one thread: made when its result is asked for);
+    returns what gives its result once (or raises its exception). call may use in_blocks, but neither
+    side_by_side nor in_background."""
+    threads = cv.getNumThreads()
+    return call if threads <= 1 else _pool(threads, "calls").submit(call).result

@@ -15,7 +15,7 @@ import numpy as np
 
 from synthsurg.rng import child_rng, uniform
 from synthsurg.spec import OpticsSpec, SceneSpec
-from synthsurg.world.blocks import side_by_side
+from synthsurg.world.blocks import in_background, side_by_side
 from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
@@ -262,32 +262,32 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
 
     rig = make_rig(spec.rig, spec.video, rng("rig"))
     t = spec.tissue
-    tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
     procedural = t.texture == "procedural"
     bed_palette = t.palette if procedural else t.texture  # the library's textures are named after their palettes
     look = rng("appearance")  # domain randomisation, the same for every part of the video
     o = spec.organs
     hue, saturation, gloss, density = (uniform(look, r) for r in (o.hue_deg, o.saturation, o.gloss, o.vessel_density))
+    vessels = rng("vessels")  # the vessel draws of each texture in turn, the bed's first (its part is the first)
 
     def maps_of(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's), as the library or drawn
         if name is None and procedural:
             return tissue_maps(rng("texture"), t.texture_px, PALETTES[bed_palette])
         return load_maps(t.texture if name is None else name)
 
-    names = list(dict.fromkeys(p.texture for p in tissue.parts))  # the parts of one texture share its look
-    vessels = rng("vessels")  # its draws for each texture in turn; then the looks are painted side by side
-    drawn = [draw_vessels(vessels, t.texture_px if name is None and procedural else maps_of(name).albedo.shape[0],
-                          density) for name in names]
-
     def appearance(name: str | None, drawn: VesselDraw | None) -> TissueMaps:  # a texture as this video draws it
         return paint_vessels(maps_of(name), PALETTES[bed_palette if name is None else name].vessel, density, drawn,
                              hue, saturation)
 
+    bed_size = t.texture_px if procedural else maps_of(None).albedo.shape[0]
+    bed_look = in_background(functools.partial(appearance, None, draw_vessels(vessels, bed_size, density)))
+    # while the bed's texture is drawn: the organs, and their textures' looks side by side
+    tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
+    names = list(dict.fromkeys(p.texture for p in tissue.parts[1:]))  # the parts of one texture share its look
+    drawn = [draw_vessels(vessels, maps_of(name).albedo.shape[0], density) for name in names]
     looks = dict(zip(names, side_by_side([functools.partial(appearance, *a) for a in zip(names, drawn)])))
-    maps = tuple(looks[p.texture] for p in tissue.parts)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz
-    world = World(spec, rig, tissue, maps, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
-                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3), gloss=gloss)
+    world = World(spec, rig, tissue, (), sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
+                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3), gloss=gloss)  # its geometry alone
     poses = camera_poses(spec.camera, times, rng("camera"), world.surface_z)
     # the camera's first target: where its optical axis meets the rest surface
     eye, axis = poses[0][:3, 3], poses[0][:3, 2]
@@ -303,6 +303,8 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     blood = blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood"))
     if blood is not None:
         passes = swabs_to_bleeding(passes, blood.bleeds)
+    looks[None] = bed_look()
+    maps = tuple(looks[p.texture] for p in tissue.parts)
     return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target, blood, gloss)
 
 

@@ -7,7 +7,7 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.world.blocks import in_blocks, side_by_side
+from synthsurg.world.blocks import in_background, in_blocks, side_by_side
 from synthsurg.world.texture import PALETTES, load_maps, periodic_noise, recolour, tissue_maps, with_vessels
 from synthsurg.world.timeline import build_world
 from tests.conftest import tiny_spec
@@ -83,6 +83,28 @@ def test_calls_side_by_side_run_at_once_and_give_their_results_in_order(threads)
     here = threading.current_thread()
     assert side_by_side([lambda: (1, threading.current_thread()), lambda: (2, threading.current_thread())]) == \
         [(1, here), (2, here)]
+
+
+def test_a_call_in_the_background_runs_while_this_thread_goes_on(threads):
+    """The call waits for this thread, so it finishes only if it runs meanwhile; its exception comes with its
+    result; on one thread it is made when its result is asked for, here."""
+    threads(2)
+    started = threading.Event()
+    result = in_background(lambda: (started.wait(10) and "done"))
+    started.set()
+    assert result() == "done"
+
+    def fail() -> None:
+        raise ValueError("in the background")
+
+    failed = in_background(fail)
+    with pytest.raises(ValueError, match="in the background"):
+        failed()
+    threads(1)
+    made = []
+    here = threading.current_thread()
+    result = in_background(lambda: made.append(threading.current_thread()))
+    assert made == [] and result() is None and made == [here]
 
 
 def test_textures_are_the_same_bytes_on_one_thread_and_on_several(threads):
