@@ -14,17 +14,16 @@ from __future__ import annotations
 
 import functools
 from concurrent.futures import ThreadPoolExecutor, wait
-from typing import Callable, TypeVar
+from typing import Callable
 
 import cv2 as cv
 
 BLOCK = 64  # indices a block: a 1024 px texture's 64 rows, its temporaries 0.25 MB a plane
-T = TypeVar("T")
 
 
-@functools.lru_cache(maxsize=None)  # one per thread count the process is given (Ray sets it once), and use
-def _pool(threads: int, name: str = "blocks") -> ThreadPoolExecutor:
-    return ThreadPoolExecutor(threads, thread_name_prefix=f"synthsurg-{name}")
+@functools.lru_cache(maxsize=None)  # one per thread count the process is given (Ray sets it once)
+def _pool(threads: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(threads, thread_name_prefix="synthsurg-blocks")
 
 
 def in_blocks(fn: Callable[[slice], None], n: int, block: int = BLOCK) -> None:
@@ -41,24 +40,3 @@ def in_blocks(fn: Callable[[slice], None], n: int, block: int = BLOCK) -> None:
     wait(futures)
     for future in futures:
         future.result()
-
-
-def side_by_side(calls: list[Callable[[], T]]) -> list[T]:
-    """Each call's result, in order, the calls run on up to cv.getNumThreads() threads at once (here, one after
-    another on one); the first exception is raised once every call has ended. For calls that share no state
-    (a video's textures, each painted from its own draws): each may use in_blocks, whose threads are others,
-    but neither side_by_side nor in_background."""
-    threads = cv.getNumThreads()
-    if threads <= 1 or len(calls) <= 1:
-        return [call() for call in calls]
-    futures = [_pool(threads, "calls").submit(call) for call in calls]
-    wait(futures)
-    return [future.result() for future in futures]
-
-
-def in_background(call: Callable[[], T]) -> Callable[[], T]:
-    """call started on another thread while this one goes on (on one thread: made when its result is asked for);
-    returns what gives its result once (or raises its exception). call may use in_blocks, but neither
-    side_by_side nor in_background."""
-    threads = cv.getNumThreads()
-    return call if threads <= 1 else _pool(threads, "calls").submit(call).result

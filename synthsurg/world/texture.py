@@ -104,13 +104,8 @@ def frequency_radius(size: int) -> np.ndarray:
 def periodic_noise(rng: np.random.Generator, size: int, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
     """Tileable fractal noise in [0, 1]: random phases, amplitude ~ 1 / frequency^slope, no
     frequencies below `lowest` cycles per tile. On the process's cores (blocks.in_blocks)."""
-    return noise_of(rng.random((size, size)), slope, lowest)
-
-
-def noise_of(phase: np.ndarray, slope: float = 2.0, lowest: int = 2) -> np.ndarray:
-    """periodic_noise of its (size, size) uniform draws `phase` (consumed: scaled in place)."""
-    size = len(phase)
     k = frequency_radius(size)
+    phase = rng.random((size, size))
     phase *= 2 * np.pi
     spectrum = np.empty((size, size), complex)  # a 1024 px noise's arrays are 16 MB each: made once, filled in place
 
@@ -235,7 +230,7 @@ def gauze_albedo(look: tuple = GAUZE_DRY, size: int = 256, period_px: int = 8) -
 
 def recolour(maps: TissueMaps, hue_deg: float, saturation: float) -> TissueMaps:
     """The maps with the albedo's hue turned by hue_deg and its saturation scaled (domain randomisation)."""
-    return paint_vessels(maps, (0.0, 0.0, 0.0), 1.0, None, hue_deg, saturation)
+    return with_vessels(maps, (0.0, 0.0, 0.0), 1.0, None, hue_deg, saturation)
 
 
 def _turned(rgb8: np.ndarray, hue_deg: float, saturation: float) -> np.ndarray:
@@ -259,19 +254,14 @@ def _turned(rgb8: np.ndarray, hue_deg: float, saturation: float) -> np.ndarray:
 def vessel_patches(rng: np.random.Generator, size: int, share: float) -> np.ndarray:
     """(size, size) weights in [0, 1] that tile: soft-edged patches, a few per tile, covering about `share`
     of it (the noise's share quantile is their edge's middle)."""
-    return _patches(*_patch_noise(rng.random((size // _patch_step(size),) * 2), size, share))
+    return _patches(*_patch_noise(rng, size, share))
 
 
-def _patch_step(size: int) -> int:
-    """The patches' noise is drawn at an eighth of their size where that divides it and the size is at least 64."""
-    return 8 if size % 8 == 0 and size >= 64 else 1
-
-
-def _patch_noise(phase: np.ndarray, size: int, share: float) -> tuple[np.ndarray, float]:
-    """vessel_patches' noise from its draws (noise_of), enlarged across the wrap-around so the patches tile too,
-    and its share quantile."""
-    step = _patch_step(size)
-    noise = noise_of(phase, 2.0, 2)
+def _patch_noise(rng: np.random.Generator, size: int, share: float) -> tuple[np.ndarray, float]:
+    """vessel_patches' noise and its share quantile. Drawn at an eighth of the size where that divides it and
+    the size is at least 64, and enlarged across the wrap-around so the patches tile too."""
+    step = 8 if size % 8 == 0 and size >= 64 else 1
+    noise = periodic_noise(rng, size // step, 2.0, 2)
     if step > 1:
         big = cv.resize(np.pad(noise, 1, mode="wrap"), (size + 2 * step,) * 2, interpolation=cv.INTER_LINEAR)
         noise = big[step:step + size, step:step + size]
@@ -283,26 +273,8 @@ def _patches(noise: np.ndarray, edge: float) -> np.ndarray:
     return np.clip((edge - noise) * 20 + 0.5, 0, 1)
 
 
-@dataclass(frozen=True, eq=False)
-class VesselDraw:
-    """What with_vessels draws: its copy of the vessel layer's quarter turns and shift (more vessels; None:
-    fewer) and the uniform draws of its patches' noise."""
-
-    copy: tuple[int, tuple[int, int]] | None
-    phase: np.ndarray
-
-
-def draw_vessels(rng: np.random.Generator, size: int, density: float) -> VesselDraw | None:
-    """with_vessels' draws for (size, size) maps at `density` (None at 1, which draws nothing), apart from its
-    painting: a video draws those of all its textures in turn, then paints them side by side."""
-    if density == 1:
-        return None
-    copy = (int(rng.integers(1, 4)), tuple(int(i) for i in rng.integers(0, size, 2))) if density > 1 else None
-    return VesselDraw(copy, rng.random((size // _patch_step(size),) * 2))
-
-
 def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: float,
-                 rng: np.random.Generator, hue_deg: float = 0.0, saturation: float = 1.0) -> TissueMaps:
+                 rng: np.random.Generator | None, hue_deg: float = 0.0, saturation: float = 1.0) -> TissueMaps:
     """The maps with about `density` times their vessels per area (domain randomisation; density in [0, 2]),
     in soft patches, so the density also varies within an organ; then recoloured by hue_deg and saturation
     (recolour). Only the albedo changes (the vessels' relief stays); it still tiles. density 1, hue_deg 0 and
@@ -312,25 +284,19 @@ def with_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: 
     - Below 1: the layer's paint taken off over patches covering 1 - density of it. The albedo was painted
       as rest x (1 - 0.9 layer) + 0.9 layer x colour, so the rest is recovered (to about 5 byte levels where
       the layer is near 1; fat's septa, drawn over its vessels, are not undone). Outside the patches the
-      albedo is what it was: the rest is not clipped above 1 (where the painted byte was clipped at 255)."""
-    drawn = draw_vessels(rng, maps.albedo.shape[0], density)
-    return paint_vessels(maps, colour, density, drawn, hue_deg, saturation)
-
-
-def paint_vessels(maps: TissueMaps, colour: tuple[float, float, float], density: float, drawn: VesselDraw | None,
-                  hue_deg: float = 0.0, saturation: float = 1.0) -> TissueMaps:
-    """with_vessels, its draws made (draw_vessels). The vessels are painted and coded to bytes, and the bytes
-    recoloured, block by block of rows (in_blocks): the same bytes as the whole albedo painted, then recoloured."""
+      albedo is what it was: the rest is not clipped above 1 (where the painted byte was clipped at 255).
+    The vessels are painted and coded to bytes, and the bytes recoloured, block by block of rows (in_blocks):
+    the same bytes as the whole albedo painted, then recoloured."""
     turn = hue_deg != 0 or saturation != 1
     if density == 1 and not turn:
         return maps
     size = maps.albedo.shape[0]
     colour = rgb(colour)
     if density > 1:  # painted over patches; np.roll keeps rot90's transposed layout, slow to combine row-wise
-        turns, shift = drawn.copy
-        copy = np.ascontiguousarray(np.roll(np.rot90(maps.vessels, turns), shift, (0, 1)))
+        copy = np.ascontiguousarray(np.roll(np.rot90(maps.vessels, int(rng.integers(1, 4))),
+                                            tuple(int(i) for i in rng.integers(0, size, 2)), (0, 1)))
     if density != 1:
-        noise, edge = _patch_noise(drawn.phase.copy(), size, abs(density - 1))
+        noise, edge = _patch_noise(rng, size, abs(density - 1))
     out = np.empty_like(maps.albedo)
 
     def repaint(r: slice) -> None:

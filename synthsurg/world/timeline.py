@@ -8,21 +8,18 @@ ground truth is computed on exactly the rendered surface.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from synthsurg.rng import child_rng, uniform
 from synthsurg.spec import OpticsSpec, SceneSpec
-from synthsurg.world.blocks import in_background, side_by_side
 from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
 from synthsurg.world.deform import DeformParams, deform, sample_deform
 from synthsurg.world.rig import StereoRig, make_rig
 from synthsurg.world.organs import grid_height_mm, grid_nearest
-from synthsurg.world.texture import PALETTES, TissueMaps, VesselDraw, draw_vessels, load_maps, paint_vessels, \
-    periodic_noise, tissue_maps
+from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, tissue_maps, with_vessels
 from synthsurg.world.tissue import TissueMesh, make_tissue, with_organs
 from synthsurg.world.soak import SOAK_STEP_S, sample_steps, soak_sample, stain
 from synthsurg.world.tools import GAUZE, GAUZE_GRID, SUTURE, ToolMesh, ToolPass, hang_mm, sample_passes, \
@@ -223,20 +220,17 @@ class World:
             self._soak_samples[key] = sample
         return sample
 
-    def state(self, frame: int, offset_frames: float = 0.0, blood: bool = True, tools: bool = True) -> FrameState:
+    def state(self, frame: int, offset_frames: float = 0.0, blood: bool = True) -> FrameState:
         """The world at frame + offset_frames (offsets within a frame's exposure, for motion blur); blood=False
         leaves out the blood map and the swabs' stains (None), which only the images need, for a pass over the
-        geometry alone; tools=False leaves out the tools' vertices (tools_mm empty), for a pass over the tissue
-        alone (the tips that press it still dent it)."""
+        geometry alone."""
         t = self.time_s(frame, offset_frames)
-        tools_mm = []
 
         def surface_now(x, y):  # the tissue where it is now: tools ride over it, a swab and a thread lie on it
             return self.surface_z(x, y, t)
 
-        if tools:
-            for mesh, tp in zip(self.tool_meshes, self.passes):
-                tools_mm.append(tool_vertices(mesh, tp, t, surface_now)[0].astype(np.float32).astype(np.float64))
+        tools_mm = [tool_vertices(mesh, tp, t, surface_now)[0].astype(np.float32).astype(np.float64)
+                    for mesh, tp in zip(self.tool_meshes, self.passes)]
         contacts = self.contacts(t)
         tissue = self.tissue_at(t, contacts).astype(np.float32).astype(np.float64)
         left, right = self.eyes(frame, offset_frames)
@@ -262,32 +256,24 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
 
     rig = make_rig(spec.rig, spec.video, rng("rig"))
     t = spec.tissue
+    tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
     procedural = t.texture == "procedural"
     bed_palette = t.palette if procedural else t.texture  # the library's textures are named after their palettes
+    bed = tissue_maps(rng("texture"), t.texture_px, PALETTES[bed_palette]) if procedural else load_maps(t.texture)
     look = rng("appearance")  # domain randomisation, the same for every part of the video
     o = spec.organs
     hue, saturation, gloss, density = (uniform(look, r) for r in (o.hue_deg, o.saturation, o.gloss, o.vessel_density))
-    vessels = rng("vessels")  # the vessel draws of each texture in turn, the bed's first (its part is the first)
+    vessels = rng("vessels")
 
-    def maps_of(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's), as the library or drawn
-        if name is None and procedural:
-            return tissue_maps(rng("texture"), t.texture_px, PALETTES[bed_palette])
-        return load_maps(t.texture if name is None else name)
+    def appearance(name: str | None) -> TissueMaps:  # a part's texture (None: the bed's) as this video draws it
+        maps, palette = (bed, bed_palette) if name is None else (load_maps(name), name)
+        return with_vessels(maps, PALETTES[palette].vessel, density, vessels, hue, saturation)
 
-    def appearance(name: str | None, drawn: VesselDraw | None) -> TissueMaps:  # a texture as this video draws it
-        return paint_vessels(maps_of(name), PALETTES[bed_palette if name is None else name].vessel, density, drawn,
-                             hue, saturation)
-
-    bed_size = t.texture_px if procedural else maps_of(None).albedo.shape[0]
-    bed_look = in_background(functools.partial(appearance, None, draw_vessels(vessels, bed_size, density)))
-    # while the bed's texture is drawn: the organs, and their textures' looks side by side
-    tissue = with_organs(make_tissue(t, rng("tissue")), spec.organs, t.size_mm, spec.organs.solid_texture, rng("organs"))
-    names = list(dict.fromkeys(p.texture for p in tissue.parts[1:]))  # the parts of one texture share its look
-    drawn = [draw_vessels(vessels, maps_of(name).albedo.shape[0], density) for name in names]
-    looks = dict(zip(names, side_by_side([functools.partial(appearance, *a) for a in zip(names, drawn)])))
+    looks = {name: appearance(name) for name in dict.fromkeys(p.texture for p in tissue.parts)}  # parts share one
+    maps = tuple(looks[p.texture] for p in tissue.parts)
     times = np.arange(spec.video.n_frames) / spec.video.fps_hz
-    world = World(spec, rig, tissue, (), sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
-                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3), gloss=gloss)  # its geometry alone
+    world = World(spec, rig, tissue, maps, sample_deform(spec.motion, spec.tissue.size_mm, rng("deform")),
+                  (), (), np.zeros((spec.video.n_frames, 4, 4)), np.zeros(3), gloss=gloss)
     poses = camera_poses(spec.camera, times, rng("camera"), world.surface_z)
     # the camera's first target: where its optical axis meets the rest surface
     eye, axis = poses[0][:3, 3], poses[0][:3, 2]
@@ -303,8 +289,6 @@ def build_world(spec: SceneSpec, seed: int, video: int) -> World:
     blood = blood_map(spec, world.n_frames / spec.video.fps_hz, target, world.surface_z, rng("blood"))
     if blood is not None:
         passes = swabs_to_bleeding(passes, blood.bleeds)
-    looks[None] = bed_look()
-    maps = tuple(looks[p.texture] for p in tissue.parts)
     return World(spec, rig, tissue, maps, world.deform, meshes, tuple(passes), poses, target, blood, gloss)
 
 

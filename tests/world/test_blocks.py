@@ -1,5 +1,4 @@
-"""Work in blocks and calls side by side on the process's cores: every index once, the results in order, the
-same bytes whatever the thread count."""
+"""Work in blocks on the process's cores: every index once, the same bytes whatever the thread count."""
 
 import threading
 
@@ -7,7 +6,7 @@ import cv2 as cv
 import numpy as np
 import pytest
 
-from synthsurg.world.blocks import in_background, in_blocks, side_by_side
+from synthsurg.world.blocks import in_blocks
 from synthsurg.world.texture import PALETTES, load_maps, periodic_noise, recolour, tissue_maps, with_vessels
 from synthsurg.world.timeline import build_world
 from tests.conftest import tiny_spec
@@ -52,59 +51,6 @@ def test_a_failing_block_raises_after_every_block_has_ended(threads):
     with pytest.raises(ValueError, match="block 0"):
         in_blocks(work, 4, block=2)
     assert done == [2]
-
-
-def test_calls_side_by_side_run_at_once_and_give_their_results_in_order(threads):
-    """Two calls that each wait for the other finish only if they run at once; each may use in_blocks; a failing
-    call raises once the others have ended; on one thread they run one after another, here."""
-    threads(2)
-    together = threading.Barrier(2, timeout=10)
-    done = []
-
-    def call(k: int) -> int:
-        together.wait()
-        rows = np.zeros(8, int)
-        in_blocks(lambda s: rows.__setitem__(s, k), 8, block=2)
-        return int(rows.sum())
-
-    assert side_by_side([lambda: call(1), lambda: call(2)]) == [8, 16]
-
-    def fail() -> None:
-        raise ValueError("call 0")
-
-    def slow() -> None:
-        threading.Event().wait(0.2)
-        done.append("slow")
-
-    with pytest.raises(ValueError, match="call 0"):
-        side_by_side([fail, slow])
-    assert done == ["slow"]
-    threads(1)
-    here = threading.current_thread()
-    assert side_by_side([lambda: (1, threading.current_thread()), lambda: (2, threading.current_thread())]) == \
-        [(1, here), (2, here)]
-
-
-def test_a_call_in_the_background_runs_while_this_thread_goes_on(threads):
-    """The call waits for this thread, so it finishes only if it runs meanwhile; its exception comes with its
-    result; on one thread it is made when its result is asked for, here."""
-    threads(2)
-    started = threading.Event()
-    result = in_background(lambda: (started.wait(10) and "done"))
-    started.set()
-    assert result() == "done"
-
-    def fail() -> None:
-        raise ValueError("in the background")
-
-    failed = in_background(fail)
-    with pytest.raises(ValueError, match="in the background"):
-        failed()
-    threads(1)
-    made = []
-    here = threading.current_thread()
-    result = in_background(lambda: made.append(threading.current_thread()))
-    assert made == [] and result() is None and made == [here]
 
 
 def test_textures_are_the_same_bytes_on_one_thread_and_on_several(threads):

@@ -77,19 +77,6 @@ def test_a_state_without_blood_is_the_same_geometry():
     assert np.array_equal(full.world_from_left, bare.world_from_left) and full.contacts == bare.contacts
 
 
-def test_a_state_without_tools_is_the_same_tissue_dented_by_the_same_tips():
-    """state(tools=False), for the cull: no tool vertices, but the tissue and the contacts of the swab's pass
-    pressing it (the laid swab above: the grasper's tip 0.05 mm into the tissue) as with them."""
-    swab = ToolPass(GAUZE, 0.0, 2.0, (-10.0, 0.0, 20.0), (10.0, 0.0, 20.0), (0.0, 0.0, 1.0), 0.05, 1.0)
-    world = plane_world(tool_meshes=(tool_mesh(GAUZE, 2.5),), passes=(swab,))
-    full, bare = world.state(25), world.state(25, tools=False)
-    assert len(full.tools_mm) == 1 and bare.tools_mm == ()
-    assert len(full.contacts) == 1 and bare.contacts == full.contacts
-    assert np.array_equal(bare.tissue_mm, full.tissue_mm)
-    undented = world.tissue_at(FULL_BREATH_S).astype(np.float32).astype(np.float64)
-    assert np.abs(bare.tissue_mm - undented).max() == pytest.approx(0.05, abs=1e-3)  # the dent is there
-
-
 def test_the_tissue_of_some_vertices_is_those_rows_of_the_whole_tissue():
     """tissue_at(vertices=...) (the cull's pass over the vertices no frame has shown yet): the very values of
     those rows of the whole tissue, across two parts that slide apart and under a tip denting the tissue."""
@@ -105,14 +92,16 @@ def test_the_tissue_of_some_vertices_is_those_rows_of_the_whole_tissue():
     assert np.array_equal(one.tissue_at(FULL_BREATH_S, dent, some), one.tissue_at(FULL_BREATH_S, dent)[some])
 
 
-def test_the_contacts_are_the_states_and_made_once_per_time():
-    """contacts(t): what state() dents the tissue with (the grasper's tip 0.05 mm into it, as above), made once
-    per time and kept (the cull's pass and the frames meet the same times)."""
+def test_the_contacts_dent_the_states_tissue_and_are_made_once_per_time():
+    """contacts(t): the tips pressing the tissue (the laid swab above: the grasper's tip 0.05 mm into it), which
+    dent the state's tissue; made once per time and kept (the cull's pass and the frames meet the same times)."""
     swab = ToolPass(GAUZE, 0.0, 2.0, (-10.0, 0.0, 20.0), (10.0, 0.0, 20.0), (0.0, 0.0, 1.0), 0.05, 1.0)
     world = plane_world(tool_meshes=(tool_mesh(GAUZE, 2.5),), passes=(swab,))
     first = world.contacts(world.time_s(25))
     assert len(first) == 1 and first[0][2] == pytest.approx(0.05, abs=1e-3)
     assert world.contacts(world.time_s(25)) is first and world.state(25).contacts == first
+    undented = world.tissue_at(FULL_BREATH_S).astype(np.float32).astype(np.float64)
+    assert np.abs(world.state(25).tissue_mm - undented).max() == pytest.approx(0.05, abs=1e-3)  # the dent is there
     assert world.contacts(world.time_s(0)) == ()  # the pass has not reached the tissue yet
 
 
