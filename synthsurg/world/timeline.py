@@ -147,16 +147,13 @@ class World:
         rest, parts = self.tissue.vertices_mm, self.tissue.parts
         if len(parts) == 1:
             return deform(rest if vertices is None else rest[vertices], t_s, self.deform, contacts)
-        if vertices is None:
-            out = np.empty_like(rest)
-            for part in parts:
-                out[part.vertices] = deform(rest[part.vertices], t_s, self._part_deform(part), contacts)
-            return out
-        out = np.empty((len(vertices), 3))
-        for part in parts:
-            lo, hi = np.searchsorted(vertices, (part.vertices.start, part.vertices.stop))
-            if hi > lo:
-                out[lo:hi] = deform(rest[vertices[lo:hi]], t_s, self._part_deform(part), contacts)
+        out = np.empty((len(rest) if vertices is None else len(vertices), 3))
+        for part in parts:  # each part's rows of out, and its vertices
+            rows = part.vertices if vertices is None else slice(*np.searchsorted(vertices, (part.vertices.start,
+                                                                                             part.vertices.stop)))
+            if rows.stop > rows.start:
+                out[rows] = deform(rest[rows] if vertices is None else rest[vertices[rows]], t_s,
+                                   self._part_deform(part), contacts)
         return out
 
     def contacts(self, t_s: float) -> tuple[tuple[float, float, float], ...]:
