@@ -128,6 +128,8 @@ class MitsubaRenderer:
         self._blood_params = {k: mi.traverse(b) for k, b in self._blood.items() if b is not None}
         materials: dict = {}  # parts of one look share one material (its bitmaps loaded once)
         self._map_textures: dict = {}  # id(a part's maps) -> its albedo, roughness and bump textures
+        self._wet_dry_bsdfs: dict = {}  # (kind, id(maps)) -> _wet_dry's BSDF
+        self._film = None  # blood's glossy film, one for every part (where the world bleeds)
         for i, vertices, _ in self._parts:
             mesh = self._meshes[part_key(i)]
             if self._look(i)[3] is not None:
@@ -264,8 +266,24 @@ class MitsubaRenderer:
         smooth wet and a rougher dry one by the roughness map, under the bump map's relief; where the
         world bleeds, blended again with glossy blood by the blood map (updated per frame). Each part has
         its own maps and its kind's roughness, divided by the video's gloss."""
+        tissue = self._wet_dry(part)
+        if blood_weight is None:
+            return tissue
+        if self._film is None:
+            self._film = self.mi.load_dict({"type": "roughplastic", "distribution": "ggx", "alpha": 0.04,
+                                            "int_ior": 1.36, "nonlinear": True,
+                                            "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}})
+        return self.mi.load_dict({"type": "blendbsdf", "weight": blood_weight, "bsdf_0": tissue, "bsdf_1": self._film})
+
+    def _wet_dry(self, part: int):
+        """Part's wet and dry plastics blended by its roughness map, under its relief: made once for the parts
+        of one kind and maps, whichever uv shows them, as each plastic tabulates its rough transmittance when
+        made (about 13 ms of CPU)."""
         mi, spec = self.mi, self.world.spec.tissue
         kind = self.world.tissue.parts[part].kind
+        key = (kind, id(self.world.maps[part]))
+        if key in self._wet_dry_bsdfs:
+            return self._wet_dry_bsdfs[key]
         rough = spec.roughness if kind == "bed" else KIND_ROUGHNESS[kind]
         rough = tuple(float(np.clip(r / self.world.gloss, 0.01, 1.0)) for r in rough)
         bump_mm = spec.bump_mm if kind == "bed" else KIND_BUMP_MM[kind]
@@ -281,11 +299,8 @@ class MitsubaRenderer:
         bsdf = {"type": "blendbsdf", "weight": roughness, "bsdf_0": plastic(rough[0]), "bsdf_1": plastic(rough[1])}
         if bump_mm:
             bsdf = {"type": "bumpmap", "arbitrary": bump, "bsdf": bsdf}
-        if blood_weight is not None:
-            film = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.04, "int_ior": 1.36, "nonlinear": True,
-                    "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}}
-            bsdf = {"type": "blendbsdf", "weight": blood_weight, "bsdf_0": bsdf, "bsdf_1": film}
-        return mi.load_dict(bsdf)
+        self._wet_dry_bsdfs[key] = mi.load_dict(bsdf)
+        return self._wet_dry_bsdfs[key]
 
     def _mesh(self, name: str, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None):
         """A mesh with our own vertex normals (render.normals): Mitsuba's, recomputed whenever the positions

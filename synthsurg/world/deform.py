@@ -84,3 +84,15 @@ def deform(rest_mm: np.ndarray, t_s: float, p: DeformParams,
     for cx, cy, depth in contacts:  # around the tip where it is: on the moved surface, not the rest one
         out[:, 2] -= depth * np.exp(-((out[:, 0] - cx) ** 2 + (out[:, 1] - cy) ** 2) / (2 * p.push_radius_mm ** 2))
     return out
+
+
+def shift_bound_mm(p: DeformParams, dent_mm: float = 0.0) -> float:
+    """An upper bound of how far deform moves any rest point at any time, where the contacts' depths sum to at
+    most dent_mm: the breathing's slide and rise, the beat's bulge and its pull in (a pull of heartbeat_lateral_mm
+    g r / sqrt(r^2 + HEART_CORE_MM^2) twisted by half that, under sqrt(1.25) heartbeat_lateral_mm, for g in
+    [0, 1]) and the dents (each at most its depth, downwards)."""
+    if p.rigid:
+        return 0.0
+    across = float(np.hypot(*p.breathing_slide_mm)) + abs(p.heartbeat_lateral_mm) * np.sqrt(1.25)
+    up = abs(p.breathing_mm) + abs(p.heartbeat_mm) + dent_mm
+    return float(np.hypot(across, up))

@@ -16,7 +16,7 @@ from synthsurg.rng import child_rng, uniform
 from synthsurg.spec import OpticsSpec, SceneSpec
 from synthsurg.world.blood import BloodMap, sample_bleeds
 from synthsurg.world.camera_path import camera_poses
-from synthsurg.world.deform import DeformParams, deform, sample_deform
+from synthsurg.world.deform import DeformParams, deform, sample_deform, shift_bound_mm
 from synthsurg.world.rig import StereoRig, make_rig
 from synthsurg.world.organs import grid_height_mm, grid_nearest
 from synthsurg.world.texture import PALETTES, TissueMaps, load_maps, periodic_noise, tissue_maps, with_vessels
@@ -155,6 +155,11 @@ class World:
                 out[rows] = deform(rest[rows] if vertices is None else rest[vertices[rows]], t_s,
                                    self._part_deform(part), contacts)
         return out
+
+    def shift_bound_mm(self, dent_mm: float = 0.0) -> float:
+        """An upper bound of how far tissue_at moves any vertex from rest at any time, where the contacts' depths
+        sum to at most dent_mm (deform.shift_bound_mm over the parts' motions)."""
+        return max(shift_bound_mm(self._part_deform(part), dent_mm) for part in self.tissue.parts)
 
     def contacts(self, t_s: float) -> tuple[tuple[float, float, float], ...]:
         """The tool tips pressing the tissue at t_s: (x_mm, y_mm, depth_mm) (FrameState.contacts), cached by time

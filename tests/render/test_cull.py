@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from synthsurg.format.rectify import stereo_rectify
-from synthsurg.render.cull import faces_in_view, vertices_in_view
+from synthsurg.render.cull import faces_in_view, spheres_near_view, vertex_cells, vertices_in_view, view_planes
 from synthsurg.render.renderer import MitsubaRenderer
 from synthsurg.truth.keypoints import MaterialPoint, to_rectified
 from synthsurg.truth.labels import label_frame
@@ -22,6 +22,31 @@ def test_a_vertex_counts_inside_the_view_grown_by_the_margin():
     assert vertices_in_view(points, np.eye(4), view, 100, 80).tolist() == [True, True, False, True, False, False]
     assert vertices_in_view(points, np.eye(4), view, 100, 80, margin=0.0).tolist() == \
         [True, False, False, False, False, False]
+
+
+def test_a_sphere_is_near_the_view_when_it_reaches_inside_the_grown_view():
+    """The view above (f 100 px, right edge grown to u = 109, where x / z = 0.59): the plane there has the
+    normal (-100, 0, 59) / 116.1, so (7, 0, 10), at u = 120, lies (-700 + 590) / 116.1 = 0.947 mm outside it: a
+    sphere of 0.9 mm round it does not reach in, one of 1 mm does. Behind the camera, a sphere reaches in only
+    past the camera's plane; spheres straddling the view are near it."""
+    view = IdealView(np.array([[100.0, 0, 50], [0, 100, 40], [0, 0, 1]]), None, None)
+    planes = view_planes(view, 100, 80)
+    centres = np.array([[7, 0, 10], [7, 0, 10], [0, 0, -2], [0, 0, -2], [0, 0, 10], [40, 0, 10]], float)
+    radii = np.array([0.9, 1.0, 1.9, 2.1, 0.0, 40.0])
+    assert spheres_near_view(centres, radii, np.eye(4), planes).tolist() == [False, True, False, True, True, True]
+    moved = np.eye(4)
+    moved[:3, 3] = [0, 0, -20]  # the camera 20 mm back: the first sphere is then (-700 + 59 * 30) / 116.1 mm in
+    assert spheres_near_view(centres[:1], radii[:1], moved, planes).tolist() == [True]
+
+
+def test_vertices_are_grouped_in_cubes_with_their_bounding_spheres():
+    """With 10 mm cubes, (0, 0, 0), (1, 2, 2) and (9, 0, 0) share one, round (4.5, 1, 1) of radius
+    |(9, 2, 2)| / 2; (15, 0, 0) has its own, of radius 0."""
+    rest = np.array([[0, 0, 0], [15, 0, 0], [1, 2, 2], [9, 0, 0]], float)
+    cell, centres, radii = vertex_cells(rest, 10.0)
+    assert cell[0] == cell[2] == cell[3] != cell[1]
+    assert centres[cell[0]] == pytest.approx([4.5, 1, 1]) and radii[cell[0]] == pytest.approx(np.sqrt(89) / 2)
+    assert centres[cell[1]] == pytest.approx([15, 0, 0]) and radii[cell[1]] == 0
 
 
 @pytest.fixture(scope="module")
@@ -48,17 +73,21 @@ def every_vertex_projected(world, views) -> np.ndarray:
 
 
 def test_the_cull_keeps_the_faces_every_frames_whole_tissue_shows(wide_world):
-    """Moving and projecting only the vertices not yet seen keeps the same faces as projecting all of them in
-    every frame: for tissue that breathes under a tool, and for still tissue (rigid, whose frames share one)."""
+    """Moving and projecting only the vertices not yet seen, and near enough to a view for the motion to bring
+    them in, keeps the same faces as projecting all of them in every frame: for tissue that breathes under a
+    tool, for still tissue (rigid, whose frames share one), and for tissue sliding far."""
     world, views = wide_world
     assert any(world.contacts(world.time_s(f)) for f in range(world.n_frames))  # a tip dents it somewhere
     assert np.array_equal(faces_in_view(world, views), every_vertex_projected(world, views))
-    still = build_world(tiny_spec(tissue={"grid": 96, "texture_px": 256, "size_mm": 300.0}, motion={"rigid": True}), 3, 1)
-    rig = still.rig
-    still_views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
-                        ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
-    shown = faces_in_view(still, still_views)
-    assert 0.02 < shown.mean() < 0.8 and np.array_equal(shown, every_vertex_projected(still, still_views))
+    for motion in ({"rigid": True}, {"breathing_slide_mm": [12.0, 12.0], "breathing_mm": [4.0, 4.0],
+                                     "heartbeat_mm": [0.8, 0.8], "heartbeat_lateral_mm": [3.0, 3.0]}):
+        # still tissue; and tissue whose slide brings in view what at rest is a cell or more outside it
+        other = build_world(tiny_spec(tissue={"grid": 96, "texture_px": 256, "size_mm": 300.0}, motion=motion), 3, 1)
+        rig = other.rig
+        other_views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
+                            ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
+        shown = faces_in_view(other, other_views)
+        assert 0.02 < shown.mean() < 0.8 and np.array_equal(shown, every_vertex_projected(other, other_views))
 
 
 def test_culled_and_whole_scenes_show_the_same(wide_world):

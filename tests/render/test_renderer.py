@@ -420,6 +420,40 @@ def test_a_translucent_sheet_shows_what_it_lies_on():
     assert np.allclose(clear[far], bare[far], rtol=1e-5, atol=1e-6)  # equal but for float rounding
 
 
+def test_the_plastics_are_made_once_per_kind_and_maps_and_the_blood_film_once(monkeypatch):
+    """Each plastic tabulates its rough transmittance when made (about 13 ms of CPU): a scene makes two (wet
+    and dry) per kind and maps of its parts, whichever uv shows them (the solid organ's chart, and the bed's
+    planar map under the fascia sheet), and one film of blood however many of its parts bleed."""
+    import dataclasses
+
+    import mitsuba as mi
+
+    from synthsurg.world.blood import Bleed, BloodMap
+
+    organs = {"solid": 1, "spread_mm": 0.0, "solid_radius_mm": [30, 30], "fascia": 1, "fascia_radius_mm": [12, 12],
+              "fascia_opacity": [0.5, 0.5]}
+    world, views, _, _ = setup(tiny_spec(tools={"passes_per_min": 0}, motion={"rigid": True}, organs=organs))
+    assert [(p.kind, p.under) for p in world.tissue.parts] == [("bed", 0), ("solid", 0), ("fascia", 1)]
+    x, y = world.target_mm[:2]
+    pool = Bleed(float(x), float(y), -1.0, 1e6, 2.0, 1.0, (1.0, 0.0), 1e9)
+    blood = BloodMap((pool,), world.spec.tissue.size_mm, 200, np.zeros((200, 200)))
+    world = dataclasses.replace(world, blood=blood)
+    made = []
+
+    def plastics(node) -> list:
+        if not isinstance(node, dict):
+            return []
+        own = [node["alpha"]] if node.get("type") == "roughplastic" else []
+        return own + [a for child in node.values() for a in plastics(child)]
+
+    load_dict = mi.load_dict
+    monkeypatch.setattr(mi, "load_dict", lambda d, *a, **k: made.extend(plastics(d)) or load_dict(d, *a, **k))
+    MitsubaRenderer(world, views, 1, "llvm_ad_rgb")
+    bed, solid, fascia = world.spec.tissue.roughness, (0.02, 0.12), (0.06, 0.25)
+    want = [float(np.clip(r / world.gloss, 0.01, 1.0)) for r in bed + solid + fascia] + [0.04]
+    assert sorted(made) == pytest.approx(sorted(want))
+
+
 def test_a_renderer_is_freed_when_its_last_reference_goes(organ_scene):
     """No reference cycle holds a renderer (and its scene's textures and meshes) until the garbage collector
     runs: a process rendering video after video would otherwise keep several scenes alive (it kept about

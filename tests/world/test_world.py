@@ -6,7 +6,7 @@ import pytest
 
 from synthsurg.spec import RigSpec, TissueSpec, VideoSpec
 from synthsurg.world.camera_path import look_at
-from synthsurg.world.deform import HEART_CORE_MM, DeformParams, deform
+from synthsurg.world.deform import HEART_CORE_MM, DeformParams, deform, shift_bound_mm
 from synthsurg.world.rig import ideal_view, make_rig
 from synthsurg.world.tissue import grid_faces, lobe_mm, make_tissue
 
@@ -49,6 +49,27 @@ def test_systole_contracts_towards_the_heart_and_twists():
     assert np.allclose(deform(rest, 1.0, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0)), rest)
     quarter = deform(rest, 0.25, params(breathing_mm=0.0, heartbeat_mm=2.0, heartbeat_lateral_mm=1.0))
     assert quarter[0, 2] == pytest.approx(1.0)  # a quarter period in: half contracted
+
+
+def test_the_shift_bound_is_reached_by_breathing_and_holds_under_a_beat_and_dents():
+    """Breathing alone moves every point by b (3, 4, 2) mm (slide and rise, b = sin(...) in [-1, 1]), so its
+    bound sqrt(29) mm is reached at full breath, and a dent alone its depth under the tip. With a beat pulling
+    in and twisting besides, and a tip pressing, no point at any time moves further than the bound; rigid
+    tissue does not move."""
+    breath = params(breathing_mm=2.0, breathing_slide_mm=(3.0, 4.0))
+    assert shift_bound_mm(breath) == pytest.approx(np.sqrt(29))
+    rest = np.array([[0.0, 0.0, 0.0], [25.0, -8.0, 3.0]])
+    assert np.linalg.norm(deform(rest, 1.0, breath) - rest, axis=1) == pytest.approx([np.sqrt(29)] * 2)
+    beat = params(breathing_mm=1.0, breathing_slide_mm=(0.5, -1.0), heartbeat_mm=0.8, heartbeat_lateral_mm=3.0,
+                  heart_radius_mm=30.0)
+    rng = np.random.default_rng(0)
+    rest = rng.uniform(-60, 60, (4000, 3))
+    tip = [(5.0, -3.0, 1.5)]
+    most = max(np.linalg.norm(deform(rest, t, beat, tip) - rest, axis=1).max() for t in np.linspace(0, 4, 97))
+    assert 0.5 * shift_bound_mm(beat, 1.5) < most <= shift_bound_mm(beat, 1.5)
+    dent = deform(np.array([[5.0, -3.0, 0.0]]), 0.0, params(breathing_mm=0.0), tip)  # under the tip: its depth
+    assert shift_bound_mm(params(breathing_mm=0.0), 1.5) == 1.5 and dent[0] == pytest.approx([5.0, -3.0, -1.5])
+    assert shift_bound_mm(params(rigid=True), 2.0) == 0.0
 
 
 def test_grid_faces_are_wound_towards_the_camera():
