@@ -129,7 +129,7 @@ class MitsubaRenderer:
         materials: dict = {}  # parts of one look share one material (its bitmaps loaded once)
         self._map_textures: dict = {}  # id(a part's maps) -> its albedo, roughness and bump textures
         self._wet_dry_bsdfs: dict = {}  # (kind, id(maps)) -> _wet_dry's BSDF
-        self._film = None  # blood's glossy film, one for every part (where the world bleeds)
+        self._blood_film = None  # blood's glossy film, one for every part (where the world bleeds)
         for i, vertices, _ in self._parts:
             mesh = self._meshes[part_key(i)]
             if self._look(i)[3] is not None:
@@ -269,11 +269,12 @@ class MitsubaRenderer:
         tissue = self._wet_dry(part)
         if blood_weight is None:
             return tissue
-        if self._film is None:
-            self._film = self.mi.load_dict({"type": "roughplastic", "distribution": "ggx", "alpha": 0.04,
-                                            "int_ior": 1.36, "nonlinear": True,
-                                            "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}})
-        return self.mi.load_dict({"type": "blendbsdf", "weight": blood_weight, "bsdf_0": tissue, "bsdf_1": self._film})
+        if self._blood_film is None:
+            self._blood_film = self.mi.load_dict({
+                "type": "roughplastic", "distribution": "ggx", "alpha": 0.04, "int_ior": 1.36, "nonlinear": True,
+                "diffuse_reflectance": {"type": "rgb", "value": BLOOD_REFLECTANCE}})
+        return self.mi.load_dict({"type": "blendbsdf", "weight": blood_weight, "bsdf_0": tissue,
+                                  "bsdf_1": self._blood_film})
 
     def _wet_dry(self, part: int):
         """Part's wet and dry plastics blended by its roughness map, under its relief: made once for the parts
