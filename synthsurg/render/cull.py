@@ -82,15 +82,15 @@ def faces_in_view(world: World, views: tuple[IdealView, IdealView], margin: floa
     the tissue's motion (World.shift_bound_mm) to bring them into it: the same positions as World.state's."""
     seen = np.zeros(len(world.tissue.vertices_mm), bool)
     w, h = world.rig.width_px, world.rig.height_px
-    times = [(f, offset) for f in range(world.n_frames)
+    times = [(f, offset, world.time_s(f, offset)) for f in range(world.n_frames)
              for offset in dict.fromkeys((0.0, *subframe_offsets(world.spec.optics)))]  # frames and sub-frames
     still = world.tissue_at(0.0).astype(np.float32).astype(np.float64) if world.deform.rigid else None
     dent_mm = 0.0 if still is not None else max(
-        sum(depth for _, _, depth in world.contacts(world.time_s(f, offset))) for f, offset in times)
+        sum(depth for _, _, depth in world.contacts(t)) for _, _, t in times)
     cell, centres, radii = vertex_cells(world.tissue.vertices_mm)
     radii = radii + world.shift_bound_mm(dent_mm) + SLACK_MM
     planes = [view_planes(view, w, h, margin) for view in views]
-    for f, offset in times:
+    for f, offset, t in times:
         eyes = world.eyes(f, offset)
         near = np.zeros(len(centres), bool)
         for pose, p in zip(eyes, planes):
@@ -99,7 +99,6 @@ def faces_in_view(world: World, views: tuple[IdealView, IdealView], margin: floa
         if not len(rest):
             continue
         if still is None:
-            t = world.time_s(f, offset)
             x = world.tissue_at(t, world.contacts(t), rest).astype(np.float32).astype(np.float64)
         else:  # the tissue does not move (nor does a tool dent it)
             x = still[rest]

@@ -55,10 +55,13 @@ def wide_world():
     spec = tiny_spec(tissue={"grid": 96, "texture_px": 256, "size_mm": 300.0}, tools={"passes_per_min": [6.0, 6.0]},
                      organs={"solid": 1, "bowel": 2, "fat": 1, "fascia": 1, "spread_mm": 40.0})
     world = build_world(spec, 3, 0)
+    return world, views_of(world)
+
+
+def views_of(world) -> tuple:
     rig = world.rig
-    views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
-                  ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
-    return world, views
+    return tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
+                 ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
 
 
 def every_vertex_projected(world, views) -> np.ndarray:
@@ -83,9 +86,7 @@ def test_the_cull_keeps_the_faces_every_frames_whole_tissue_shows(wide_world):
                                      "heartbeat_mm": [0.8, 0.8], "heartbeat_lateral_mm": [3.0, 3.0]}):
         # still tissue; and tissue whose slide brings in view what at rest is a cell or more outside it
         other = build_world(tiny_spec(tissue={"grid": 96, "texture_px": 256, "size_mm": 300.0}, motion=motion), 3, 1)
-        rig = other.rig
-        other_views = tuple(ideal_view(k, d, rig.width_px, rig.height_px) for k, d in
-                            ((rig.k_left, rig.d_left), (rig.k_right, rig.d_right)))
+        other_views = views_of(other)
         shown = faces_in_view(other, other_views)
         assert 0.02 < shown.mean() < 0.8 and np.array_equal(shown, every_vertex_projected(other, other_views))
 
